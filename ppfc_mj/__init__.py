@@ -16,6 +16,7 @@ from ppfc_mj.errors import PlatformError, PpfcError, ScenarioError
 
 __all__ = [
     "load_scenario",
+    "parse_scenario",
     "simulate",
     "ScenarioError",
     "PpfcError",
@@ -27,12 +28,8 @@ __version__ = "0.1.0"
 
 def __getattr__(name: str) -> Any:
     # Lazy: `import ppfc_mj` stays cheap; MuJoCo loads with the first simulation.
-    if name == "load_scenario":
-        from ppfc_mj.scenario import load_scenario
+    if name in ("load_scenario", "parse_scenario", "simulate"):
+        from ppfc_mj import api
 
-        return load_scenario
-    if name == "simulate":
-        from ppfc_mj.sim import simulate
-
-        return simulate
+        return getattr(api, name)
     raise AttributeError(f"module 'ppfc_mj' has no attribute {name!r}")

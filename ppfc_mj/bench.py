@@ -4,7 +4,7 @@ For each drone count and rotor route, in one process, on the same compiled scene
 
 - ``bare``: ``mujoco.mj_step`` alone with constant rotor commands (hover thrust in ``ctrl`` on
   the actuator route, the same hover wrench in ``xfrc_applied`` on the wrench route);
-- ``closed``: the whole closed loop per physics step (:func:`ppfc_mj.sim.simulate`, controller
+- ``closed``: the whole closed loop per physics step (:func:`ppfc_mj.simulate`, controller
   every step, plant, result arrays; its ``wall_time_s``, so scene building and the kernel's
   compilation are not counted);
 - ``recorded``: ``closed`` plus :func:`ppfc_mj.record.write_recording` of that run (which
@@ -44,7 +44,7 @@ TARGETS = {"ratio_n4": 2.5, "ratio_n64": 1.5, "recording_overhead": 0.20, "paper
 
 def formation_scenario(n: int, route: str, steps: int, backend: str = "numba"):
     """The benchmark scenario: ``n`` paper drones in a grid on the paper's helix."""
-    from ppfc_mj.scenario import parse_scenario
+    from ppfc_mj.api import parse_scenario
 
     return parse_scenario(
         {
@@ -62,10 +62,10 @@ def bare_step_us(scenario, steps: int) -> float:
     import mujoco
     import numpy as np
 
-    from ppfc_mj.sim import Run
+    from ppfc_mj.build import build
+    from ppfc_mj.sim.parts import make_scene
 
-    run = Run(scenario)
-    scene = run.scene
+    scene = make_scene(build(scenario))
     scene.reset()
     hover = np.broadcast_to(scene.hover_thrust[:, None], (scene.n_drones, 4))
     if scene.rotor_route == "actuators":
@@ -84,7 +84,7 @@ def bare_step_us(scenario, steps: int) -> float:
 
 def closed_step_us(scenario) -> tuple[float, object]:
     """The closed loop's wall time per physics step (``RunResult.wall_time_s``), us."""
-    from ppfc_mj.sim import simulate
+    from ppfc_mj.api import simulate
 
     result = simulate(scenario, progress=False)
     return result.wall_time_s / max(1, result.steps) * 1e6, result
@@ -133,15 +133,15 @@ def _end_to_end(scenario_path: Path, repeat: int) -> dict:
 
 _COMPILE_PROBE = """
 import time
-t0 = time.perf_counter()
-from ppfc_mj.scenario import load_scenario
-from ppfc_mj.sim import Run
-from ppfc_mj.fastloop import FastLoop
-s = load_scenario({path!r})
-run = Run(s)
-run.scene.reset()
+import numpy as np
+from ppfc_mj.api import build_checked
+from ppfc_mj.scenario import read_scenario
+from ppfc_mj.sim.parts import make_parts
+from ppfc_mj.sim.compiled import CompiledBackend
+parts = make_parts(build_checked(read_scenario({path!r})))
+parts.scene.reset()
 t1 = time.perf_counter()
-FastLoop(run, 10, 2)
+CompiledBackend(parts, np.random.default_rng(0))  # compiles or loads the kernel
 print(time.perf_counter() - t1)
 """
 
@@ -170,7 +170,7 @@ def run_benchmark(
     quick: bool = False,
     repeat: int = 3,
 ) -> dict:
-    from ppfc_mj.scenario import load_scenario
+    from ppfc_mj.api import load_scenario
 
     rows = []
     for n in drones:

@@ -149,23 +149,27 @@ def _load(
     seed: int | None = None,
     duration: float | None = None,
 ):
-    from ppfc_mj.scenario import load_scenario
+    """The built run of a scenario file (read, overridden, built and checked once)."""
+    from ppfc_mj.api import build_checked
+    from ppfc_mj.scenario import read_scenario
 
-    return load_scenario(path, overrides).with_overrides(seed=seed, duration=duration)
+    scenario = read_scenario(path, overrides).with_overrides(seed=seed, duration=duration)
+    return build_checked(scenario)
 
 
 def _run(args: argparse.Namespace) -> int:
     from ppfc_mj.gate import why_unsafe
     from ppfc_mj.outputs import default_out_dir, prepare_out_dir, write_json_atomic
 
-    scenario = _load(args.scenario, args.overrides, args.seed, args.duration)
+    spec = _load(args.scenario, args.overrides, args.seed, args.duration)
+    scenario = spec.scenario
     if args.out is None:
         out = default_out_dir(Path("runs"), f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     else:
         out = args.out
     prepare_out_dir(out, args.force)
 
-    from ppfc_mj.sim import simulate
+    from ppfc_mj.api import simulate
 
     started = False
 
@@ -181,7 +185,7 @@ def _run(args: argparse.Namespace) -> int:
             )
 
     progress = sys.stderr.isatty() and not args.quiet
-    result = simulate(scenario, progress=progress, on_block=announce)
+    result = simulate(spec, progress=progress, on_block=announce)
     code = {"interrupted": EXIT_INTERRUPTED, "diverged": EXIT_DIVERGED}.get(result.status)
     summary_path, recording_path = out / "summary.json", out / "recording.rrd"
     written: list[Path] = []
@@ -219,8 +223,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _print_report(summary: dict, out: Path, recorded: bool) -> None:
+    from ppfc_mj.analysis.metrics import table3_rows
     from ppfc_mj.gate import why_unsafe
-    from ppfc_mj.metrics import table3_rows
 
     why = f" ({summary['reason']})" if summary["reason"] else ""
     print(
@@ -270,17 +274,18 @@ def _print_report(summary: dict, out: Path, recorded: bool) -> None:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from ppfc_mj.certificate import certify
+    from ppfc_mj.analysis.certificate import certify
 
     failed = 0
     for path in args.scenarios:
         try:
-            scenario = _load(path, args.overrides)
+            spec = _load(path, args.overrides)
         except ScenarioError as exc:
             print(f"ppfc-mj: error: {exc}", file=sys.stderr)
             failed += 1
             continue
-        cert = certify(scenario)
+        scenario = spec.scenario
+        cert = certify(spec)
         p = cert.paper
         verdict = {True: "holds", False: "fails"}
         print(f"{path}: valid ({scenario.n_drones} drones, {scenario.duration:g} s)")
@@ -295,10 +300,10 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from ppfc_mj import assemble
+    from ppfc_mj.sim.parts import make_scene
 
-    s = _load(args.scenario)
-    scene = assemble.scene(s)
+    spec = _load(args.scenario)
+    s, scene = spec.scenario, make_scene(spec)
     try:
         scene.export(args.output)
     except OSError as exc:

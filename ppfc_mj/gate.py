@@ -109,8 +109,7 @@ def run_scenario_file(
         KeyboardInterrupt: Ctrl-C during the run (the simulation itself would return a partial
             result; a test session should stop instead of failing this one test).
     """
-    from ppfc_mj.scenario import load_scenario
-    from ppfc_mj.sim import simulate
+    from ppfc_mj.api import load_scenario, simulate
 
     scenario = load_scenario(path).with_overrides(**overrides)
     result = simulate(scenario, progress=False)

@@ -1,4 +1,4 @@
-"""Attitude conventions of ppfc-mj, in one place (pure numpy, vectorized over leading dims).
+"""Attitude conventions of ppfc-mj, in one place.
 
 - Attitude ``Xi = (phi, theta, psi)``: ZYX Euler angles in rad, ``R = Rz(psi) Ry(theta) Rx(phi)``
   maps body-frame vectors to the world frame (z up).
@@ -8,15 +8,23 @@
   ``T = [[1, s_phi t_theta, c_phi t_theta], [0, c_phi, -s_phi], [0, s_phi/c_theta, c_phi/c_theta]]``
   (singular at ``theta = +-pi/2``).
 
-Every function takes arrays of shape ``(..., k)`` and returns ``(..., m)``; ``out`` arguments let a
-1 kHz caller write into preallocated arrays.
+The conversions are laws (:mod:`ppfc_mj.lawkit`): elementwise functions of the components that
+the plant's read-out, the sensors and the compiled step share. The array functions below
+(``(..., k)`` in, ``(..., m)`` out) apply them to whole arrays.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ppfc_mj.lawkit import law
+
 __all__ = [
+    "quat_to_rotation",
+    "rotation_to_euler",
+    "body_to_euler_rates",
+    "euler_to_rotation",
+    "rotate",
     "euler_zyx_to_quat_wxyz",
     "quat_wxyz_to_euler_zyx",
     "quat_wxyz_to_matrix",
@@ -27,17 +35,115 @@ __all__ = [
 ]
 
 
-def euler_zyx_to_quat_wxyz(euler: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of ``R = Rz(psi) Ry(theta) Rx(phi)``.
+# --- laws (elementwise) ------------------------------------------------------------------------
 
-    Args:
-        euler: ``(..., 3)`` angles (phi, theta, psi), rad.
 
-    Returns:
-        ``(..., 4)`` quaternion, ``q = q_z(psi) q_y(theta) q_x(phi)``.
-    """
+@law
+def quat_to_rotation(w, x, y, z):
+    """``R`` (row-major, 9 entries) of the quaternion ``(w, x, y, z)``, divided by ``|q|^2`` so
+    that any nonzero ``q`` gives a rotation."""
+    n2 = w * w + x * x + y * y + z * z
+    return (
+        (w * w + x * x - y * y - z * z) / n2,
+        (2.0 * (x * y) - 2.0 * (w * z)) / n2,
+        (2.0 * (x * z) + 2.0 * (w * y)) / n2,
+        (2.0 * (x * y) + 2.0 * (w * z)) / n2,
+        (w * w - x * x + y * y - z * z) / n2,
+        (2.0 * (y * z) - 2.0 * (w * x)) / n2,
+        (2.0 * (x * z) - 2.0 * (w * y)) / n2,
+        (2.0 * (y * z) + 2.0 * (w * x)) / n2,
+        (w * w - x * x - y * y + z * z) / n2,
+    )
+
+
+@law
+def rotation_to_euler(r00, r10, r20, r21, r22):
+    """ZYX angles from the entries of ``R``: ``phi = atan2(R21, R22)``,
+    ``theta = -asin(R20)`` (clipped to [-pi/2, pi/2]), ``psi = atan2(R10, R00)``."""
+    return (
+        np.arctan2(r21, r22),
+        np.arcsin(np.minimum(np.maximum(-r20, -1.0), 1.0)),
+        np.arctan2(r10, r00),
+    )
+
+
+@law
+def body_to_euler_rates(phi, theta, p, q, r):
+    """``Xi_dot = T(phi, theta) @ (p, q, r)`` without forming ``T``."""
+    sr, cr = np.sin(phi), np.cos(phi)
+    psi_dot = (q * sr + r * cr) / np.cos(theta)
+    return psi_dot * np.sin(theta) + p, q * cr - r * sr, psi_dot
+
+
+@law
+def euler_to_rotation(phi, theta, psi):
+    """``R = Rz(psi) Ry(theta) Rx(phi)``, row-major, 9 entries."""
+    cr, cp, cy = np.cos(phi), np.cos(theta), np.cos(psi)
+    sr, sp, sy = np.sin(phi), np.sin(theta), np.sin(psi)
+    return (
+        cy * cp,
+        cy * sp * sr - sy * cr,
+        cy * sp * cr + sy * sr,
+        sy * cp,
+        sy * sp * sr + cy * cr,
+        sy * sp * cr - cy * sr,
+        -sp,
+        cp * sr,
+        cp * cr,
+    )
+
+
+@law
+def rotate(rot, v0, v1, v2):
+    """``R @ v`` for a rotation ``rot[..., 3, 3]`` and a vector given by its components."""
+    return (
+        rot[..., 0, 0] * v0 + rot[..., 0, 1] * v1 + rot[..., 0, 2] * v2,
+        rot[..., 1, 0] * v0 + rot[..., 1, 1] * v1 + rot[..., 1, 2] * v2,
+        rot[..., 2, 0] * v0 + rot[..., 2, 1] * v1 + rot[..., 2, 2] * v2,
+    )
+
+
+# --- array functions ---------------------------------------------------------------------------
+
+
+def _matrix(entries: tuple, out: np.ndarray | None) -> np.ndarray:
+    r = np.stack(np.broadcast_arrays(*entries), axis=-1)
+    r = r.reshape(*r.shape[:-1], 3, 3)
+    if out is None:
+        return r
+    out[...] = r
+    return out
+
+
+def quat_wxyz_to_matrix(quat_wxyz: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Rotation matrix (body -> world) of ``(..., 4)`` quaternions, scalar first (MuJoCo's
+    ``qpos[3:7]``): ``(..., 3, 3)`` with ``v_world = R @ v_body``; exact for any nonzero ``q``."""
+    q = np.asarray(quat_wxyz, dtype=float)
+    return _matrix(quat_to_rotation(q[..., 0], q[..., 1], q[..., 2], q[..., 3]), out)
+
+
+def euler_zyx_to_matrix(euler: np.ndarray) -> np.ndarray:
+    """``R = Rz(psi) Ry(theta) Rx(phi)`` from ``(..., 3)`` angles in rad; ``(..., 3, 3)``."""
     e = np.asarray(euler, dtype=float)
-    h = 0.5 * e
+    return _matrix(euler_to_rotation(e[..., 0], e[..., 1], e[..., 2]), None)
+
+
+def matrix_to_euler_zyx(rotation: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """ZYX Euler angles (phi, theta, psi) in rad of ``(..., 3, 3)`` rotation matrices; phi and psi
+    lie in (-pi, pi]."""
+    r = np.asarray(rotation, dtype=float)
+    angles = rotation_to_euler(r[..., 0, 0], r[..., 1, 0], r[..., 2, 0], r[..., 2, 1], r[..., 2, 2])
+    if out is None:
+        out = np.empty((*r.shape[:-2], 3))
+    for k in range(3):
+        out[..., k] = angles[k]
+    return out
+
+
+def euler_zyx_to_quat_wxyz(euler: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of ``R = Rz(psi) Ry(theta) Rx(phi)``,
+    ``q = q_z(psi) q_y(theta) q_x(phi)``; ``(..., 3)`` rad -> ``(..., 4)``."""
+    h = 0.5 * np.asarray(euler, dtype=float)
     cr, cp, cy = np.cos(h[..., 0]), np.cos(h[..., 1]), np.cos(h[..., 2])
     sr, sp, sy = np.sin(h[..., 0]), np.sin(h[..., 1]), np.sin(h[..., 2])
     return np.stack(
@@ -51,110 +157,14 @@ def euler_zyx_to_quat_wxyz(euler: np.ndarray) -> np.ndarray:
     )
 
 
-def _quat_product_to_matrix() -> np.ndarray:
-    """``(16, 9)`` constant ``C`` with ``vec(R) = vec(q q^T) @ C`` for a unit quaternion."""
-    terms = {  # R_ij as sum of coefficient * q_a q_b, indices 0..3 = w, x, y, z
-        (0, 0): {(0, 0): 1, (1, 1): 1, (2, 2): -1, (3, 3): -1},
-        (0, 1): {(1, 2): 2, (0, 3): -2},
-        (0, 2): {(1, 3): 2, (0, 2): 2},
-        (1, 0): {(1, 2): 2, (0, 3): 2},
-        (1, 1): {(0, 0): 1, (1, 1): -1, (2, 2): 1, (3, 3): -1},
-        (1, 2): {(2, 3): 2, (0, 1): -2},
-        (2, 0): {(1, 3): 2, (0, 2): -2},
-        (2, 1): {(2, 3): 2, (0, 1): 2},
-        (2, 2): {(0, 0): 1, (1, 1): -1, (2, 2): -1, (3, 3): 1},
-    }
-    c = np.zeros((4, 4, 3, 3))
-    for (i, j), products in terms.items():
-        for (a, b), coeff in products.items():
-            # q q^T is symmetric: split off-diagonal products over (a, b) and (b, a).
-            c[a, b, i, j] += coeff / 2
-            c[b, a, i, j] += coeff / 2
-    return c.reshape(16, 9)
-
-
-_QQ_TO_R = _quat_product_to_matrix()
-
-
-def quat_wxyz_to_matrix(quat_wxyz: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """Rotation matrix (body -> world) of a quaternion.
-
-    Uses the homogeneous form ``R = vec(q q^T) @ C / |q|^2``, exact for any nonzero ``q`` (and
-    one matrix product, which matters at 1 kHz).
-
-    Args:
-        quat_wxyz: ``(..., 4)`` quaternion, scalar first (MuJoCo's ``qpos[3:7]``).
-        out: optional ``(..., 3, 3)`` array to write into.
-
-    Returns:
-        ``(..., 3, 3)`` rotation matrix ``R`` with ``v_world = R @ v_body``.
-    """
-    q = np.asarray(quat_wxyz, dtype=float)
-    lead = q.shape[:-1]
-    if out is None:
-        out = np.empty((*lead, 3, 3))
-    qq = q[..., :, None] * q[..., None, :]
-    r = np.matmul(qq.reshape(*lead, 16), _QQ_TO_R)
-    r /= np.einsum("...ii->...", qq)[..., None]
-    out[...] = r.reshape(*lead, 3, 3)
-    return out
-
-
-def euler_zyx_to_matrix(euler: np.ndarray) -> np.ndarray:
-    """``R = Rz(psi) Ry(theta) Rx(phi)`` from ``(..., 3)`` angles in rad; ``(..., 3, 3)``."""
-    e = np.asarray(euler, dtype=float)
-    cr, cp, cy = np.cos(e[..., 0]), np.cos(e[..., 1]), np.cos(e[..., 2])
-    sr, sp, sy = np.sin(e[..., 0]), np.sin(e[..., 1]), np.sin(e[..., 2])
-    out = np.empty((*e.shape[:-1], 3, 3))
-    out[..., 0, 0] = cy * cp
-    out[..., 0, 1] = cy * sp * sr - sy * cr
-    out[..., 0, 2] = cy * sp * cr + sy * sr
-    out[..., 1, 0] = sy * cp
-    out[..., 1, 1] = sy * sp * sr + cy * cr
-    out[..., 1, 2] = sy * sp * cr - cy * sr
-    out[..., 2, 0] = -sp
-    out[..., 2, 1] = cp * sr
-    out[..., 2, 2] = cp * cr
-    return out
-
-
-def matrix_to_euler_zyx(rotation: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """ZYX Euler angles (phi, theta, psi) in rad of ``(..., 3, 3)`` rotation matrices.
-
-    ``phi = atan2(R21, R22)``, ``theta = -asin(R20)`` (clipped to [-pi/2, pi/2]),
-    ``psi = atan2(R10, R00)``; phi and psi lie in (-pi, pi].
-    """
-    r = np.asarray(rotation, dtype=float)
-    if out is None:
-        out = np.empty((*r.shape[:-2], 3))
-    np.arctan2(r[..., 2, 1], r[..., 2, 2], out=out[..., 0])
-    np.arcsin(np.clip(-r[..., 2, 0], -1.0, 1.0), out=out[..., 1])
-    np.arctan2(r[..., 1, 0], r[..., 0, 0], out=out[..., 2])
-    return out
-
-
 def quat_wxyz_to_euler_zyx(quat_wxyz: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """ZYX Euler angles (phi, theta, psi) in rad of ``(..., 4)`` unit quaternions (wxyz).
-
-    The inverse of :func:`euler_zyx_to_quat_wxyz` for ``|theta| < pi/2``; ``q`` and ``-q`` give
-    the same angles.
-    """
-    q = np.asarray(quat_wxyz, dtype=float)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    if out is None:
-        out = np.empty((*q.shape[:-1], 3))
-    np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y), out=out[..., 0])
-    np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0), out=out[..., 1])
-    np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z), out=out[..., 2])
-    return out
+    """ZYX Euler angles of ``(..., 4)`` unit quaternions (wxyz); the inverse of
+    :func:`euler_zyx_to_quat_wxyz` for ``|theta| < pi/2`` (``q`` and ``-q`` give the same)."""
+    return matrix_to_euler_zyx(quat_wxyz_to_matrix(quat_wxyz), out=out)
 
 
 def euler_rate_matrix(euler: np.ndarray) -> np.ndarray:
-    """``T(phi, theta)`` with ``Xi_dot = T @ omega_body``; ``(..., 3)`` rad -> ``(..., 3, 3)``.
-
-    ``T = [[1, s_phi t_theta, c_phi t_theta], [0, c_phi, -s_phi],
-    [0, s_phi/c_theta, c_phi/c_theta]]``; psi does not enter.
-    """
+    """``T(phi, theta)`` with ``Xi_dot = T @ omega_body``; ``(..., 3)`` rad -> ``(..., 3, 3)``."""
     e = np.asarray(euler, dtype=float)
     sr, cr = np.sin(e[..., 0]), np.cos(e[..., 0])
     cp, tp = np.cos(e[..., 1]), np.tan(e[..., 1])
@@ -172,27 +182,13 @@ def euler_rate_matrix(euler: np.ndarray) -> np.ndarray:
 def body_rates_to_euler_rates(
     euler: np.ndarray, body_rate: np.ndarray, out: np.ndarray | None = None
 ) -> np.ndarray:
-    """``Xi_dot = T(phi, theta) @ omega_body`` without forming ``T``.
-
-    Args:
-        euler: ``(..., 3)`` ZYX angles, rad.
-        body_rate: ``(..., 3)`` angular velocity in the body frame (MuJoCo's free-joint
-            ``qvel[3:6]``), rad/s.
-        out: optional ``(..., 3)`` array to write into.
-
-    Returns:
-        ``(..., 3)`` Euler rates (phi_dot, theta_dot, psi_dot), rad/s.
-    """
+    """``Xi_dot = T(phi, theta) @ omega_body``: ``(..., 3)`` angles and body rates (MuJoCo's
+    free-joint ``qvel[3:6]``) -> ``(..., 3)`` Euler rates, rad/s."""
     e = np.asarray(euler, dtype=float)
     w = np.asarray(body_rate, dtype=float)
-    sr, cr = np.sin(e[..., 0]), np.cos(e[..., 0])
-    cp = np.cos(e[..., 1])
-    p, q, r = w[..., 0], w[..., 1], w[..., 2]
+    rates = body_to_euler_rates(e[..., 0], e[..., 1], w[..., 0], w[..., 1], w[..., 2])
     if out is None:
         out = np.empty(np.broadcast_shapes(e.shape, w.shape))
-    a = q * sr + r * cr  # s_phi q + c_phi r
-    np.divide(a, cp, out=out[..., 2])
-    np.multiply(out[..., 2], np.sin(e[..., 1]), out=out[..., 0])
-    out[..., 0] += p
-    np.subtract(q * cr, r * sr, out=out[..., 1])
+    for k in range(3):
+        out[..., k] = rates[k]
     return out

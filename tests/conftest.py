@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from ppfc_mj.result import RunResult
+from ppfc_mj.sim.result import RunResult
 
 
 @pytest.fixture(scope="session")
@@ -18,8 +18,7 @@ def scenario_run():
     resolved path plus the overrides, so the safety gate and the closed-loop tests share one run
     of each scenario. Treat the result as read-only: other tests get the same object.
     """
-    from ppfc_mj.scenario import load_scenario
-    from ppfc_mj.sim import simulate
+    from ppfc_mj import load_scenario, simulate
 
     cache: dict[tuple, RunResult] = {}
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ppfc_mj.metrics import summarize
+from ppfc_mj.analysis.metrics import summarize
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 

@@ -1,6 +1,7 @@
 """Position law, attitude law, command filter and the composed controller against theory.
 
-Modules: ppfc_mj.control.command_filter, .position, .attitude, .ppfc. Reading of the laws:
+Modules: ppfc_mj.control.laws (command_filter, position, attitude) and ppfc_mj.control.ppfc.
+Reading of the laws:
 shared/notes/control-law.md. Every closed loop here is integrated by the test itself (no MuJoCo).
 """
 
@@ -9,16 +10,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ppfc_mj.control.attitude import attitude_error, attitude_torque, gyroscopic_terms
-from ppfc_mj.control.command_filter import CommandFilter
-from ppfc_mj.control.position import (
+from ppfc_mj.control.base import ControllerContext, Desired, Measurement
+from ppfc_mj.control.laws.attitude import attitude_error, attitude_torque, gyroscopic_terms
+from ppfc_mj.control.laws.command_filter import CommandFilter
+from ppfc_mj.control.laws.funnel import Funnel, error_transform
+from ppfc_mj.control.laws.position import (
+    MIN_TILT_COS,
+    collective_thrust,
     desired_roll_pitch,
     formation_accel_demand,
     sliding_variable,
-    thrust_magnitude,
     virtual_input,
 )
-from ppfc_mj.control.ppf import Funnel, error_transform
 from ppfc_mj.control.ppfc import NetworkParams, PPFCGains, PPFController
 from ppfc_mj.control.topology import Topology
 
@@ -35,6 +38,22 @@ def rotation_zyx(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndar
         rz = np.array([[np.cos(c), -np.sin(c), 0], [np.sin(c), np.cos(c), 0], [0, 0, 1]])
         out[k] = rz @ ry @ rx
     return out
+
+
+def thrust_magnitude(u: np.ndarray, euler: np.ndarray, mode: str) -> np.ndarray:
+    return collective_thrust(u[:, 0], u[:, 1], u[:, 2], euler[:, 0], euler[:, 1], mode == "norm")
+
+
+def make_ppfc(topo, funnel, gains, mass, inertia, gravity=G, dt=1e-3) -> PPFController:
+    return PPFController(ControllerContext(topo, funnel, mass, inertia, gravity, dt), gains)
+
+
+def measurement(x, v, euler, rate) -> Measurement:
+    return Measurement(x, v, euler, rate, rotation_zyx(euler[:, 0], euler[:, 1], euler[:, 2]))
+
+
+def desired(x_d, v_d, a_d, yaw, yaw_rate, yaw_accel) -> Desired:
+    return Desired(x_d, v_d, a_d, yaw, yaw_rate, yaw_accel)
 
 
 def paper_topology() -> Topology:
@@ -132,7 +151,7 @@ def test_desired_roll_pitch_inverts_zyx_thrust_direction() -> None:
     psi = rng.uniform(-np.pi, np.pi, n)
     u1 = rng.uniform(0.5, 30.0, n)
     u = u1[:, None] * rotation_zyx(phi, theta, psi)[:, :, 2]  # U1 R e3
-    phi_d, theta_d = desired_roll_pitch(u, psi)
+    phi_d, theta_d = desired_roll_pitch(u[:, 0], u[:, 1], u[:, 2], psi)
     np.testing.assert_allclose(phi_d, phi, rtol=0, atol=1e-9)
     np.testing.assert_allclose(theta_d, theta, rtol=0, atol=1e-9)
     euler = np.column_stack([phi_d, theta_d, psi])
@@ -149,6 +168,7 @@ def test_paper_thrust_uses_measured_angles() -> None:
     euler = np.array([[0.0, 0.0, 0.0], [np.pi / 3, 0.0, 0.0], [1.55, 1.55, 0.0]])
     u1 = thrust_magnitude(u, euler, "paper")
     np.testing.assert_allclose(u1[:2], [10.0, 20.0], rtol=1e-12)
+    assert MIN_TILT_COS == 0.1
     assert u1[2] == pytest.approx(10.0 / 0.1)  # cos phi cos theta floored at 0.1
 
 
@@ -157,11 +177,11 @@ def test_virtual_input_z_up_hover_and_formula() -> None:
     n = 4
     mass = rng.uniform(0.5, 2.0, n)
     zeros = np.zeros((n, 3))
-    hover = virtual_input(zeros, zeros, G, zeros, zeros, mass)
+    hover = virtual_input(zeros, zeros, zeros, zeros, G * E3, mass[:, None])
     np.testing.assert_allclose(hover, mass[:, None] * G * E3, rtol=1e-15)  # thrust up, +g
     a_ref, acc, nn, dh = (rng.normal(size=(n, 3)) for _ in range(4))
     before = [a.copy() for a in (a_ref, acc, nn, dh)]
-    u = virtual_input(a_ref, acc, G, nn, dh, mass)
+    u = virtual_input(a_ref, acc, nn, dh, G * E3, mass[:, None])
     np.testing.assert_allclose(u / mass[:, None], a_ref + acc - nn - dh + G * E3, rtol=1e-13)
     for a, b in zip((a_ref, acc, nn, dh), before, strict=True):
         np.testing.assert_array_equal(a, b)  # inputs untouched
@@ -319,7 +339,7 @@ def _hover_scene(seed: int, observer: bool):
     mass = np.array([1.0, 1.2, 0.8, 1.1])
     inertia = np.tile([0.0075, 0.0075, 0.013], (n, 1))
     dt = 2e-3
-    ctrl = PPFController(topo, funnel, gains, mass, inertia, G, dt)
+    ctrl = make_ppfc(topo, funnel, gains, mass, inertia, G, dt)
     offsets = np.array([[0.0, 0, 0], [-0.4, 0, 0], [-0.8, 0, 0], [-1.2, 0, 0]])
     x_d = np.array([0.5, -0.3, 1.0]) + offsets
     x0 = x_d + rng.uniform(-0.15, 0.15, shape)
@@ -339,13 +359,14 @@ def _fly(ctrl, x_d, x0, dt, t_end, disturbance, yaw=0.3):
     log = {"t": [], "E": [], "rho": [], "x_tilde": [], "d_hat": [], "d": [], "iota": []}
     for k in range(steps):
         t = k * dt
+        meas = measurement(x, v, euler, zeros)
         wrench = ctrl.compute(
-            t, x, v, euler, zeros, x_d, zeros, zeros, yaw_v, np.zeros(n), np.zeros(n)
+            t, meas, desired(x_d, zeros, zeros, yaw_v, np.zeros(n), np.zeros(n))
         ).copy()
-        rot = rotation_zyx(euler[:, 0], euler[:, 1], euler[:, 2])
-        ctrl.commit(wrench, rot)
+        rot = meas.rotation
+        ctrl.commit(wrench, meas)
         d = disturbance(t)
-        tel = ctrl.telemetry
+        tel = ctrl.tel
         log["t"].append(t)
         log["E"].append(tel.formation_error.copy())
         log["rho"].append(tel.funnel.copy())
@@ -406,12 +427,13 @@ def test_distributed_coupling_converges_to_the_inverse() -> None:
     shape = (n, 3)
     funnel = Funnel(np.full(shape, 1.0), np.full(shape, 0.2), np.full(shape, 1.0))
     args = dict(mass=np.ones(n), inertia=np.ones(shape), gravity=G, dt=1e-3)
-    inv = PPFController(paper_topology(), funnel, PPFCGains(coupling="inverse"), **args)
-    dist = PPFController(paper_topology(), funnel, PPFCGains(coupling="distributed"), **args)
+    inv = make_ppfc(paper_topology(), funnel, PPFCGains(coupling="inverse"), **args)
+    dist = make_ppfc(paper_topology(), funnel, PPFCGains(coupling="distributed"), **args)
     x, v = rng.uniform(-0.1, 0.1, shape), rng.uniform(-0.1, 0.1, shape)
     euler = rng.uniform(-0.1, 0.1, shape)
     zeros = np.zeros(shape)
-    state = (x, v, euler, zeros, zeros, zeros, zeros, np.zeros(n), np.zeros(n), np.zeros(n))
+    state = (measurement(x, v, euler, zeros),
+             desired(zeros, zeros, zeros, np.zeros(n), np.zeros(n), np.zeros(n)))  # fmt: skip
     ref = inv.compute(0.5, *state)[:, 0].copy()
     for _ in range(80):
         u1 = dist.compute(0.5, *state)[:, 0].copy()
@@ -422,16 +444,18 @@ def test_controller_flags_a_breach_and_stays_finite() -> None:
     n = 4
     shape = (n, 3)
     funnel = Funnel(np.full(shape, 0.5), np.full(shape, 0.2), np.full(shape, 1.0))
-    ctrl = PPFController(paper_topology(), funnel, PPFCGains(), np.ones(n), np.ones(shape), G, 1e-3)
+    ctrl = make_ppfc(paper_topology(), funnel, PPFCGains(), np.ones(n), np.ones(shape), G, 1e-3)
     x = np.zeros(shape)
     x[3, 1] = 0.6  # drone 3 (pinned, no neighbours): E_3y = 0.6 > rho = 0.5
     zeros = np.zeros(shape)
-    wrench = ctrl.compute(0.0, x, zeros, zeros, zeros, zeros, zeros, zeros, *np.zeros((3, n)))
+    wrench = ctrl.compute(
+        0.0, measurement(x, zeros, zeros, zeros), desired(zeros, zeros, zeros, *np.zeros((3, n)))
+    )
     expected = np.zeros(shape, bool)
     expected[3, 1] = True
     np.testing.assert_array_equal(ctrl.breach, expected)
     assert np.all(np.isfinite(wrench))
-    assert ctrl.telemetry.iota[3, 1] == pytest.approx(1.2)  # reported unclamped
+    assert ctrl.tel.iota[3, 1] == pytest.approx(1.2)  # reported unclamped
 
 
 # ----------------------------------------------------------------------------- attitude law

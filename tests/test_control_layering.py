@@ -1,5 +1,5 @@
 """ppfc_mj.control is the pure-numpy layer: importing it must not pull in the simulator,
-the configuration stack or the scenario module."""
+the configuration stack or the scenario module; only a controller's compiled step loads numba."""
 
 from __future__ import annotations
 
@@ -12,16 +12,23 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN = ("mujoco", "dm_control", "pydantic", "yaml", "rerun", "ppfc_mj.scenario")
 EXPECTED = {
-    "attitude",
-    "command_filter",
+    "base",
     "mixer",
-    "ndo",
-    "position",
-    "ppf",
-    "ppfc",
-    "rbf",
     "topology",
+    "laws.attitude",
+    "laws.command_filter",
+    "laws.coupling",
+    "laws.funnel",
+    "laws.network",
+    "laws.observer",
+    "laws.position",
+    "ppfc",
+    "ppfc.controller",
+    "ppfc.params",
+    "ppfc.compiled",
 }
+COMPILED = {"ppfc.compiled"}  # may load numba (and only these)
+NUMBA_OWN = ("yaml",)  # numba reads its .numba_config.yaml itself
 
 _PROBE = """
 import importlib, json, pkgutil, sys
@@ -33,11 +40,15 @@ def loaded():
 
 before = loaded()
 import ppfc_mj.control as pkg
-report = {{"before": before, "modules": [], "pulled": {{}}}}
-for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda i: i.name):
-    importlib.import_module("ppfc_mj.control." + info.name)
-    report["modules"].append(info.name)
-    report["pulled"][info.name] = loaded()
+report = {{"before": before, "modules": [], "pulled": {{}}, "numba": {{}}}}
+names = sorted(i.name for i in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."))
+names.sort(key=lambda name: name.endswith(".compiled"))  # the numba users last
+for name in names:
+    importlib.import_module(name)
+    short = name[len(pkg.__name__) + 1:]
+    report["modules"].append(short)
+    report["pulled"][short] = loaded()
+    report["numba"][short] = "numba" in sys.modules
 print(json.dumps(report))
 """
 
@@ -59,5 +70,12 @@ def test_control_package_imports_no_simulator_or_config_stack() -> None:
     assert EXPECTED <= set(report["modules"]), report["modules"]
     # Modules are imported one after another: the first one that pulls in a forbidden module
     # is named here.
-    offenders = {name: mods for name, mods in report["pulled"].items() if mods}
+    offenders = {
+        name: [m for m in mods if name not in COMPILED or not m.startswith(NUMBA_OWN)]
+        for name, mods in report["pulled"].items()
+    }
+    offenders = {name: mods for name, mods in offenders.items() if mods}
     assert not offenders, f"ppfc_mj.control modules import {offenders}"
+    # The readable path needs no numba: modules are imported compiled ones last.
+    with_numba = {name for name, on in report["numba"].items() if on and name not in COMPILED}
+    assert not with_numba, f"numpy-path modules import numba: {sorted(with_numba)}"

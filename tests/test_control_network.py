@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ppfc_mj.control.rbf import RBFNetwork
+from ppfc_mj.control.laws.network import RBFNetwork
 
 
 def test_basis_shape_and_values() -> None:

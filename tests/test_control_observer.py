@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ppfc_mj.control.ndo import DisturbanceObserver
+from ppfc_mj.control.laws.observer import DisturbanceObserver
 
 
 def _run(gain, d_of_t, t_end: float, dt: float, rate0: np.ndarray, seed: int = 0):

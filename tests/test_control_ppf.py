@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ppfc_mj.control.ppf import Funnel, FunnelValues, error_transform
+from ppfc_mj.control.laws.funnel import Funnel, FunnelValues, error_transform
 
 N_DRONES = 4
 

@@ -204,7 +204,7 @@ def test_diverging_run_exits_3_with_a_partial_summary_and_recording(tmp_path):
 
 
 def test_nan_inf_and_runaway_states_are_divergence():
-    from ppfc_mj.sim import _divergence
+    from ppfc_mj.world.plant import divergence_reason as _divergence
 
     data = mujoco.MjData(mujoco.MjModel.from_xml_string("<mujoco/>"))
     ok = np.zeros((2, 3))
@@ -270,12 +270,12 @@ def test_sigint_leaves_a_valid_partial_recording(tmp_path):
 
 
 def test_ctrl_c_while_writing_the_recording_leaves_no_half_file(tmp_path, monkeypatch, capsys):
-    import ppfc_mj.record
+    import ppfc_mj.record.writer
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(ppfc_mj.record, "_log_all", interrupted)
+    monkeypatch.setattr(ppfc_mj.record.writer, "_log_all", interrupted)
     out = tmp_path / "out"
     path = FAIL_DIR / "spacing_below_safety.yaml"
     assert main(["run", str(path), "--out", str(out), "--quiet", "--duration", "0.2"]) == 130

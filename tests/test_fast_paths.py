@@ -18,13 +18,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from ppfc_mj import kernel
-from ppfc_mj.fastloop import csr, lu_factors
-from ppfc_mj.result import LOGGED_SERIES
-from ppfc_mj.scenario import load_scenario
-from ppfc_mj.sim import simulate
+from ppfc_mj import load_scenario, parse_scenario, simulate
+from ppfc_mj.build import build
+from ppfc_mj.control.laws.coupling import csr, lu_factors
+from ppfc_mj.control.ppfc import PPFController
+from ppfc_mj.sim.parts import make_scene
+from ppfc_mj.sim.result import series_shapes
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+LOGGED_SERIES = series_shapes(4, PPFController.telemetry_widths)
 
 
 def run(name: str, *overrides: str):
@@ -44,6 +46,7 @@ def assert_same_run(ref, fast, position_tol: float, rel_tol: float = 1e-6) -> No
     )
     np.testing.assert_array_equal(fast.t, ref.t)
     assert set(fast.series) == set(ref.series) == set(LOGGED_SERIES)
+    assert list(fast.series) == list(ref.series)
     err = np.abs(fast.position - ref.position).max()
     assert err <= position_tol, f"positions differ by {err:.3g} m"
     for name, a in ref.series.items():
@@ -164,10 +167,10 @@ def test_wrench_route_on_the_numpy_path_matches_too():
 
 def test_wrench_scene_resets_its_motors_like_mujoco():
     """After reset, the filter state (hover) and the force of the forward pass agree bitwise."""
-    from ppfc_mj import assemble
-
     scenes = {
-        r: assemble.scene(load_scenario(SCENARIOS / "realistic.yaml", [f"physics.rotor_route={r}"]))
+        r: make_scene(
+            build(load_scenario(SCENARIOS / "realistic.yaml", [f"physics.rotor_route={r}"]))
+        )
         for r in ("actuators", "wrench")
     }
     a, w = scenes["actuators"], scenes["wrench"]
@@ -185,20 +188,13 @@ def test_wrench_scene_resets_its_motors_like_mujoco():
 # --- pieces of the fast path ------------------------------------------------------------------
 
 
-def test_kernel_logs_the_result_series_in_order():
-    assert kernel.LOG_SERIES == tuple(LOGGED_SERIES)
-
-
 @pytest.mark.parametrize("kind", ["grid", "v"])
 @pytest.mark.parametrize("topology", ["chain", "nearest"])
 def test_sparse_coupling_solves_like_the_inverse(kind, topology):
-    from ppfc_mj import assemble
-    from ppfc_mj.scenario import parse_scenario
-
     s = parse_scenario(
         {"name": "x", "formation": {"kind": kind, "count": 37, "topology": topology}}
     )
-    h = assemble.topology(s).coupling
+    h = build(s).topology.coupling
     lower, upper = lu_factors(h)
     np.testing.assert_allclose((lower + np.eye(len(h))) @ upper, h, atol=1e-12)
     ptr, idx, val = csr(h)

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ppfc_mj import formations
+from ppfc_mj import load_scenario, parse_scenario
 from ppfc_mj.control.topology import Topology
 from ppfc_mj.errors import ScenarioError
-from ppfc_mj.scenario import load_scenario, parse_scenario
+from ppfc_mj.scenario import formations
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 COUNTS = [1, 2, 3, 7, 16, 37, 64, 256]
@@ -144,7 +144,7 @@ def test_shipped_large_formations(name):
 def test_a_large_generated_formation_flies_safely_on_both_routes():
     """Short run of a 16-drone V: the routes agree, the distances stay at the spacing."""
     runs = {}
-    from ppfc_mj.sim import simulate
+    from ppfc_mj import simulate
 
     for route in ("actuators", "wrench"):
         s = parse_scenario(

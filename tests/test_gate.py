@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 import yaml
 
+from ppfc_mj import load_scenario
 from ppfc_mj.cli import main
 from ppfc_mj.gate import evaluate, why_unsafe
-from ppfc_mj.scenario import Bound, load_scenario
+from ppfc_mj.scenario import Bound
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED_DIR = REPO / "scenarios"

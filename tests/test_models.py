@@ -10,8 +10,9 @@ import pytest
 
 from ppfc_mj._resources import models_dir
 from ppfc_mj.control.mixer import Mixer
-from ppfc_mj.platform import PAPER_PLATFORM, REALISTIC_PLATFORM
-from ppfc_mj.scene import InitialState, build_scene
+from ppfc_mj.world.platform import PAPER_PLATFORM, REALISTIC_PLATFORM
+from ppfc_mj.world.scene import build_scene
+from ppfc_mj.world.state import InitialState
 
 QUADROTOR = models_dir() / "quadrotor.xml"
 ARENA = models_dir() / "arena.xml"

@@ -8,21 +8,26 @@ import numpy as np
 import pytest
 
 from ppfc_mj import rotation
-from ppfc_mj.plant import Plant, Sinusoid, TruthModel
-from ppfc_mj.platform import PAPER_PLATFORM, REALISTIC_PLATFORM
-from ppfc_mj.scene import InitialState, build_scene
+from ppfc_mj.sim.parts import mixer_for
+from ppfc_mj.world.effects import Truth, build_effects
+from ppfc_mj.world.plant import Plant
+from ppfc_mj.world.platform import PAPER_PLATFORM, REALISTIC_PLATFORM
+from ppfc_mj.world.scene import build_scene
+from ppfc_mj.world.state import InitialState
 
 G = 9.8
-NO_TRUTH = TruthModel(linear_drag=0.0, angular_drag=0.0, force=(), torque=())
+NO_TRUTH = {"linear_drag": 0.0, "angular_drag": 0.0, "force": (), "torque": ()}
 
 
 def make_plant(states, platform=PAPER_PLATFORM, truth=NO_TRUTH, **kwargs) -> Plant:
+    """A plant with the truth effects of a scenario ``truth`` block (a plain mapping)."""
     scene = build_scene([platform] * len(states), states, **kwargs)
-    return Plant(scene, truth)
+    effects = build_effects(truth, scene.mass, scene.inertia)
+    return Plant(scene, Truth(effects, scene.n_drones))
 
 
 def fly(plant: Plant, wrench: np.ndarray, steps: int) -> None:
-    thrusts = plant.scene.mixer().wrench_to_thrusts(np.atleast_2d(wrench))
+    thrusts = mixer_for(plant.scene).wrench_to_thrusts(np.atleast_2d(wrench))
     for _ in range(steps):
         plant.set_thrusts(thrusts)
         plant.step()
@@ -171,15 +176,17 @@ def test_read_uses_qpos_not_stale_kinematics():
 
 
 def test_truth_wrenches_match_the_formulas():
-    truth = TruthModel(
-        linear_drag=0.05,
-        angular_drag=0.02,
-        force=(
-            Sinusoid((0.1, 0.2, 0.3)),
-            Sinusoid((0.05, 0.0, -0.1), (3.0, 2.0, 0.5), (0.1, 0, 1)),
+    truth = {
+        "linear_drag": 0.05,
+        "angular_drag": 0.02,
+        "force": (
+            {"amplitude": (0.1, 0.2, 0.3)},
+            {"amplitude": (0.05, 0.0, -0.1), "frequency": (3.0, 2.0, 0.5), "phase": (0.1, 0, 1)},
         ),
-        torque=(Sinusoid((0.1, -0.1, 0.2), (1.0, 2.0, 3.0), (0.0, 0.5, 1.0)),),
-    )
+        "torque": (
+            {"amplitude": (0.1, -0.1, 0.2), "frequency": (1.0, 2.0, 3.0), "phase": (0.0, 0.5, 1.0)},
+        ),
+    }
     states = [
         InitialState(
             (0, 0, 5),
@@ -235,10 +242,18 @@ def test_truth_wrenches_match_the_formulas():
 
 
 def test_default_truth_is_the_papers():
-    truth = TruthModel()
-    assert (truth.linear_drag, truth.angular_drag) == (0.01, 0.012)
-    assert truth.force == (Sinusoid((0.1, 0.1, 0.1), (1, 1, 1), (0, 0, 0)),)
-    assert truth.torque == (Sinusoid((0.1, 0.1, 0.1), (1, 1, 1), (0, 0, 0)),)
+    from ppfc_mj.scenario.schema import TruthConfig
+
+    truth = TruthConfig().model_dump()
+    assert (truth["linear_drag"], truth["angular_drag"]) == (0.01, 0.012)
+    paper = {"amplitude": (0.1, 0.1, 0.1), "frequency": (1, 1, 1), "phase": (0, 0, 0)}
+    assert truth["force"] == (paper,) and truth["torque"] == (paper,)
+    effects = build_effects(truth, np.array([2.0]), np.array([[1.25, 1.25, 2.5]]))
+    combined = Truth(effects, 1)
+    np.testing.assert_allclose(combined.damping_force, [[-0.02] * 3])  # -m c_f
+    np.testing.assert_allclose(combined.damping_torque, [[-0.015, -0.015, -0.03]])  # -I c_t
+    t = np.array([0.0, 0.5, 2.0])
+    np.testing.assert_allclose(combined.exogenous(t)[:, 0], 0.1 * np.sin(t)[:, None] * np.ones(6))
 
 
 # --- contacts --------------------------------------------------------------------------------

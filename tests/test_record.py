@@ -16,21 +16,18 @@ from rerun.chunk import RrdReader
 
 import ppfc_mj
 from ppfc_mj.outputs import write_json_atomic
-from ppfc_mj.record import (
-    NEAR_FACTOR,
-    TIMELINE,
-    _margin_level,
-    drone_path,
-    pair_path,
-    recording_id,
-    write_recording,
-)
-from ppfc_mj.record_layout import (
+from ppfc_mj.record.layout import (
     CLOSE_PAIRS_PER_DRONE,
     FULL_PAIRS_MAX_DRONES,
+    NEAR_FACTOR,
     NEAREST_PAIRS_K,
+    TIMELINE,
+    drone_path,
     nearest_distance,
+    pair_path,
 )
+from ppfc_mj.record.scene3d import _margin_level
+from ppfc_mj.record.writer import recording_id, write_recording
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 PAPER = SCENARIOS / "paper.yaml"
@@ -217,7 +214,10 @@ def test_margin_is_logged_per_drone_and_sample(run, store):
 def test_recording_id_is_deterministic(run, scenario):
     result = run[0]
     assert recording_id(result) == recording_id(result)
-    other = dataclasses.replace(result, scenario=scenario.with_overrides(seed=scenario.seed + 1))
+    spec = dataclasses.replace(
+        result.spec, scenario=scenario.with_overrides(seed=scenario.seed + 1)
+    )
+    other = dataclasses.replace(result, spec=spec)
     assert recording_id(other) != recording_id(result)
 
 

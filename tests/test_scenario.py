@@ -348,16 +348,16 @@ def test_python_tag_is_never_executed(tmp_path):
 def test_scenario_yaml_is_only_read_with_safe_load():
     import yaml
 
-    from ppfc_mj.scenario import _StrictSafeLoader
+    from ppfc_mj.scenario.load import StrictSafeLoader
 
-    assert issubclass(_StrictSafeLoader, yaml.SafeLoader)
+    assert issubclass(StrictSafeLoader, yaml.SafeLoader)
     unsafe = ("yaml.load_all(", "full_load", "unsafe_load", "yaml.Loader",
               "UnsafeLoader", "FullLoader")  # fmt: skip
     for source in sorted((ROOT / "ppfc_mj").rglob("*.py")):
         for n, line in enumerate(source.read_text(encoding="utf-8").splitlines(), 1):
             assert not any(u in line for u in unsafe), f"{source}:{n}: {line}"
             if "yaml.load(" in line:  # only ever with the SafeLoader subclass
-                assert "Loader=_StrictSafeLoader" in line, f"{source}:{n}: {line}"
+                assert "Loader=StrictSafeLoader" in line, f"{source}:{n}: {line}"
 
 
 def test_duplicate_keys_are_rejected(tmp_path):
@@ -391,7 +391,7 @@ def test_bad_cli_overrides_raise_scenario_error(seed, duration, key_path):
 
 
 def test_parse_scenario_rejects_non_mappings():
-    from ppfc_mj.scenario import parse_scenario
+    from ppfc_mj import parse_scenario
 
     for data in (None, [], "paper", 3):
         with pytest.raises(ScenarioError, match="must hold a mapping"):

@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 from ppfc_mj.errors import ScenarioError
-from ppfc_mj.platform import PAPER_PLATFORM, REALISTIC_PLATFORM, Platform
 from ppfc_mj.rotation import euler_zyx_to_quat_wxyz
-from ppfc_mj.scene import OPEN_CTRL_LIMIT, InitialState, Scene, build_scene
+from ppfc_mj.sim.parts import mixer_for
+from ppfc_mj.world.platform import PAPER_PLATFORM, REALISTIC_PLATFORM, Platform
+from ppfc_mj.world.scene import OPEN_CTRL_LIMIT, Scene, build_scene
+from ppfc_mj.world.state import InitialState
 
 
 def grid(n: int, spacing: float = 1.0) -> list[InitialState]:
@@ -64,7 +66,7 @@ def test_values_come_from_the_compiled_model():
     np.testing.assert_allclose(m.geom("drone1/hull").size[0], 0.25)
     np.testing.assert_allclose(m.geom("drone0/hull").size[0], 0.125)
     np.testing.assert_allclose(m.geom("drone1/rotor_disc2").size[0], 0.05)
-    mixer = scene.mixer()
+    mixer = mixer_for(scene)
     assert np.all(np.linalg.matrix_rank(mixer.allocation) == 4)
     np.testing.assert_allclose(mixer.allocation[1, 1], scene.rotor_xy[1, :, 1])
     # Tamper with the compiled model: a Scene's arrays must come from it, not from the platforms.

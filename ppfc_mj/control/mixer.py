@@ -33,8 +33,68 @@ from __future__ import annotations
 import numpy as np
 
 from ppfc_mj.errors import PlatformError
+from ppfc_mj.lawkit import law, where
 
-__all__ = ["Mixer"]
+__all__ = ["Mixer", "ideal_thrusts", "saturated_thrusts", "yaw_room", "body_wrench"]
+
+
+@law
+def ideal_thrusts(w0, w1, w2, w3, inv):
+    """``F = M^-1 w`` for the wrench ``(U1, tau_x, tau_y, tau_z)`` and ``inv[..., 4, 4] = M^-1``."""
+    return (
+        inv[..., 0, 0] * w0 + inv[..., 0, 1] * w1 + inv[..., 0, 2] * w2 + inv[..., 0, 3] * w3,
+        inv[..., 1, 0] * w0 + inv[..., 1, 1] * w1 + inv[..., 1, 2] * w2 + inv[..., 1, 3] * w3,
+        inv[..., 2, 0] * w0 + inv[..., 2, 1] * w1 + inv[..., 2, 2] * w2 + inv[..., 2, 3] * w3,
+        inv[..., 3, 0] * w0 + inv[..., 3, 1] * w1 + inv[..., 3, 2] * w2 + inv[..., 3, 3] * w3,
+    )
+
+
+@law
+def body_wrench(f0, f1, f2, f3, alloc):
+    """``[U1, tau_x, tau_y, tau_z] = M F`` for rotor thrusts ``F`` and ``alloc[..., 4, 4] = M``."""
+    return ideal_thrusts(f0, f1, f2, f3, alloc)
+
+
+@law
+def yaw_room(f_yaw, base, lo, hi):
+    """Largest ``s`` with ``lo <= base + s f_yaw <= hi`` for one rotor (``inf`` without yaw)."""
+    head = where(f_yaw < 0.0, lo - base, hi - base)
+    moves = f_yaw != 0.0
+    return where(moves, head / where(moves, f_yaw, 1.0), np.inf)
+
+
+@law
+def saturated_thrusts(w0, w1, w2, w3, inv, lo, hi):
+    """Rotor thrusts for a wrench under ``lo <= F <= hi``: roll/pitch, then collective thrust,
+    then yaw (steps 1-4 of the module docstring)."""
+    rp0 = inv[..., 0, 1] * w1 + inv[..., 0, 2] * w2
+    rp1 = inv[..., 1, 1] * w1 + inv[..., 1, 2] * w2
+    rp2 = inv[..., 2, 1] * w1 + inv[..., 2, 2] * w2
+    rp3 = inv[..., 3, 1] * w1 + inv[..., 3, 2] * w2
+    f_max = np.maximum(np.maximum(rp0, rp1), np.maximum(rp2, rp3))
+    f_min = np.minimum(np.minimum(rp0, rp1), np.minimum(rp2, rp3))
+    spread, span = f_max - f_min, hi - lo
+    over = spread > span
+    s = where(over, span / where(over, spread, 1.0), 1.0)
+    c = np.minimum(np.maximum(w0 * 0.25, lo - f_min * s), hi - f_max * s)
+    b0, b1, b2, b3 = rp0 * s + c, rp1 * s + c, rp2 * s + c, rp3 * s + c
+    y0, y1, y2, y3 = (
+        inv[..., 0, 3] * w3,
+        inv[..., 1, 3] * w3,
+        inv[..., 2, 3] * w3,
+        inv[..., 3, 3] * w3,
+    )
+    room = np.minimum(
+        np.minimum(yaw_room(y0, b0, lo, hi), yaw_room(y1, b1, lo, hi)),
+        np.minimum(yaw_room(y2, b2, lo, hi), yaw_room(y3, b3, lo, hi)),
+    )
+    s_yaw = np.minimum(np.maximum(room, 0.0), 1.0)
+    return (
+        np.minimum(np.maximum(y0 * s_yaw + b0, lo), hi),
+        np.minimum(np.maximum(y1 * s_yaw + b1, lo), hi),
+        np.minimum(np.maximum(y2 * s_yaw + b2, lo), hi),
+        np.minimum(np.maximum(y3 * s_yaw + b3, lo), hi),
+    )
 
 
 class Mixer:
@@ -115,31 +175,11 @@ class Mixer:
                 f"drones {unbalanced.tolist()} have rotor limits but an unbalanced rotor layout; "
                 "the saturation policy needs collective thrust shared equally by the 4 rotors",
             )
-        self._any_limited = bool(self.limited.any())
-        self._all_limited = bool(self.limited.all())
-        # Columns of M^-1: thrust per unit roll, pitch and yaw torque, (n, 4) each.
-        self._col_rp = np.ascontiguousarray(self.inverse[:, :, 1:3])
-        self._col_yaw = np.ascontiguousarray(self.inverse[:, :, 3])
-        self._range = hi - lo  # inf where either side is open
-        self._lo = lo[:, None]
-        self._hi = hi[:, None]
-        # Work arrays, reused on every call.
-        self._f_rp = np.empty((n, 4))
-        self._f_yaw = np.empty((n, 4))
-        self._tmp = np.empty((n, 4))
-        self._tmp2 = np.empty((n, 4))
-        self._sat = np.empty((n, 4))
-        self._s = np.empty(n)
-        self._c = np.empty(n)
-        self._f_max = np.empty(n)
-        self._f_min = np.empty(n)
-        self._spread = np.empty(n)
-        self._mask = np.empty((n, 4), dtype=bool)
 
     def thrusts_to_wrench(self, thrusts: np.ndarray) -> np.ndarray:
         """``[U1, tau_x, tau_y, tau_z] = M F``: ``(n, 4)`` thrusts in N -> ``(n, 4)`` N, N m."""
         f = np.asarray(thrusts, dtype=float)
-        return np.matmul(self.allocation, f[:, :, None])[:, :, 0]
+        return np.stack(body_wrench(f[:, 0], f[:, 1], f[:, 2], f[:, 3], self.allocation), axis=1)
 
     def wrench_to_thrusts(self, wrench: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Rotor thrusts ``F`` (N) for ``(n, 4)`` wrenches ``[U1 (N), tau_x, tau_y, tau_z (N m)]``.
@@ -147,67 +187,19 @@ class Mixer:
         Ideal drones get ``F = M^-1 w`` exactly; drones with limits follow the saturation
         policy of the module docstring (roll/pitch, then collective thrust, then yaw).
 
-        Args:
-            wrench: ``(n, 4)`` desired body wrench.
-            out: optional ``(n, 4)`` array to write the thrusts into.
-
         Returns:
             ``(n, 4)`` rotor thrusts, within ``[thrust_min, thrust_max]`` per drone.
         """
         w = np.asarray(wrench, dtype=float)
         if w.shape != (self.n, 4):
             raise ValueError(f"wrench must have shape ({self.n}, 4), got {w.shape}")
+        parts = w[:, 0], w[:, 1], w[:, 2], w[:, 3]
+        thrusts = np.stack(ideal_thrusts(*parts, self.inverse), axis=1)
+        if self.limited.any():
+            with np.errstate(invalid="ignore"):  # open limits: inf - inf in unused branches
+                sat = saturated_thrusts(*parts, self.inverse, self.thrust_min, self.thrust_max)
+            thrusts = np.where(self.limited[:, None], np.stack(sat, axis=1), thrusts)
         if out is None:
-            out = np.empty((self.n, 4))
-        if not self._all_limited:
-            np.matmul(self.inverse, w[:, :, None], out=out[:, :, None])
-        if self._any_limited:
-            sat = self._saturate(w)
-            if self._all_limited:
-                out[...] = sat
-            else:
-                np.copyto(out, sat, where=self.limited[:, None])
-        return out
-
-    def _saturate(self, w: np.ndarray) -> np.ndarray:
-        """Saturation policy for every drone (the caller keeps the rows of limited drones)."""
-        f_rp, f_yaw, tmp, tmp2, s, c = (
-            self._f_rp,
-            self._f_yaw,
-            self._tmp,
-            self._tmp2,
-            self._s,
-            self._c,
-        )
-        # 1. Roll/pitch: F_rp = M^-1 [0, tx, ty, 0], scaled to fit the thrust range.
-        np.matmul(self._col_rp, w[:, 1:3, None], out=f_rp[:, :, None])
-        f_max, f_min = self._f_max, self._f_min
-        np.max(f_rp, axis=1, out=f_max)
-        np.min(f_rp, axis=1, out=f_min)
-        spread = np.subtract(f_max, f_min, out=self._spread)
-        s.fill(1.0)
-        np.divide(self._range, spread, out=s, where=spread > self._range)
-        f_rp *= s[:, None]
-        f_max *= s
-        f_min *= s
-        # 2. Collective: c = U1/4 in [lo - min F_rp, hi - max F_rp].
-        np.multiply(w[:, 0], 0.25, out=c)
-        np.maximum(c, np.subtract(self.thrust_min, f_min, out=f_min), out=c)
-        np.minimum(c, np.subtract(self.thrust_max, f_max, out=f_max), out=c)
-        f_base = np.add(f_rp, c[:, None], out=f_rp)
-        # 3. Yaw: largest s in [0, 1] with lo <= F_base + s F_yaw <= hi on every rotor.
-        np.multiply(self._col_yaw, w[:, 3:4], out=f_yaw)
-        np.subtract(self._hi, f_base, out=tmp)  # headroom up (where F_yaw > 0)
-        np.subtract(self._lo, f_base, out=tmp2)  # headroom down (where F_yaw < 0)
-        np.copyto(tmp, tmp2, where=f_yaw < 0.0)
-        np.not_equal(f_yaw, 0.0, out=self._mask)
-        ratio = self._sat
-        ratio.fill(np.inf)
-        np.divide(tmp, f_yaw, out=ratio, where=self._mask)
-        np.min(ratio, axis=1, out=s)
-        np.clip(s, 0.0, 1.0, out=s)
-        # 4. Combine and clip (ratio is consumed, its buffer holds the result).
-        out = np.multiply(f_yaw, s[:, None], out=self._sat)
-        out += f_base
-        np.clip(out, self._lo, self._hi, out=out)
+            return thrusts
+        out[...] = thrusts
         return out

@@ -1,0 +1,145 @@
+"""The a-priori safety certificate: does the funnel alone guarantee the safety distance?
+
+Two bounds, both evaluated for every pair before a run:
+
+* **paper** (the paper's condition): ``d_ij < |X_id - X_jd| - sum_q (rho_iq + rho_jq)``. It
+  treats the funnel on the *formation* error ``E`` as if it bounded each drone's own tracking
+  error, which holds only when ``H = I``.
+* **graph** (sound): a funnel on ``E = H X_tilde`` bounds the tracking errors through
+  ``X_tilde = H^-1 E``, so per axis ``|x_i - x_j - (h_i - h_j)| <= sum_k |Hinv_ik - Hinv_jk| rho_k``
+  and the distance stays above ``|h_i - h_j| - || that bound ||_2``. While every error stays in
+  its funnel, ``d_ij`` below that distance for all ``t`` guarantees safety.
+
+Funnels shrink monotonically, so each margin grows with time: the worst moment is ``t = 0`` and
+the best is the steady state ``rho = rho_inf``. ``holds_from_s`` says from when on it holds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ppfc_mj.build import RunSpec
+
+__all__ = ["BoundReport", "Certificate", "certify"]
+
+
+@dataclass(frozen=True)
+class BoundReport:
+    """One bound's verdict. Margins in m (positive = safe); pair names drones ``(i, j)``."""
+
+    holds_initially: bool
+    holds_steady: bool
+    margin_initial_m: float
+    margin_steady_m: float
+    worst_pair: tuple[int, int]
+    holds_from_s: float | None  # first time from which it holds for good; None = never
+
+
+@dataclass(frozen=True)
+class Certificate:
+    paper: BoundReport
+    graph: BoundReport
+    safety_distance_m: float
+    duration_s: float
+
+    @property
+    def holds(self) -> bool:
+        """The sound (graph) bound guarantees the safety distance over the whole run."""
+        return self.graph.holds_initially
+
+    @property
+    def reason(self) -> str:
+        g = self.graph
+        i, j = g.worst_pair
+        if self.holds:
+            return f"graph bound holds for every pair (smallest margin {g.margin_initial_m:.3f} m)"
+        if g.holds_from_s is None:
+            when = "it never holds, even at the steady state"
+        else:
+            when = f"it holds only from t = {g.holds_from_s:.2f} s on"
+        return (
+            f"graph bound margin for drone{i}-drone{j} is {g.margin_initial_m:.3f} m at t = 0 "
+            f"(steady state {g.margin_steady_m:.3f} m); {when}"
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "holds": self.holds,
+            "reason": self.reason,
+            "paper_condition": asdict(self.paper),
+            "graph_bound": asdict(self.graph),
+        }
+
+
+def _report(margin_at: Callable[[float], np.ndarray], pairs: list[tuple[int, int]]) -> BoundReport:
+    """Verdict of one bound; ``margin_at(t)`` gives every pair's margin and grows with ``t``."""
+    m0, m_inf = margin_at(0.0), margin_at(np.inf)
+    k0 = int(np.argmin(m0))
+    holds_from: float | None = None
+    if m_inf.min() > 0:
+        if m0.min() > 0:
+            holds_from = 0.0
+        else:  # the margins grow monotonically: bracket the crossing, then bisect (to ~1 ms)
+            lo, hi = 0.0, 1.0
+            while margin_at(hi).min() <= 0 and hi < 1e6:
+                lo, hi = hi, 2.0 * hi
+            while hi - lo > 1e-3:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if margin_at(mid).min() > 0 else (mid, hi)
+            holds_from = hi
+    return BoundReport(
+        holds_initially=bool(m0.min() > 0),
+        holds_steady=bool(m_inf.min() > 0),
+        margin_initial_m=float(m0[k0]),
+        margin_steady_m=float(m_inf.min()),
+        worst_pair=pairs[k0],
+        holds_from_s=holds_from,
+    )
+
+
+def certify(spec: RunSpec) -> Certificate:
+    """Evaluate both bounds for a built run (cheap: no simulation)."""
+    s = spec.scenario
+    topo, fun, h = spec.topology, spec.funnel, spec.offsets
+    n = spec.n_drones
+    d = s.safety.distance
+    ii, jj = np.triu_indices(n, k=1)
+    pairs = list(zip(ii.tolist(), jj.tolist(), strict=True))
+    if not pairs:
+        nothing = BoundReport(True, True, float("inf"), float("inf"), (0, 0), 0.0)
+        return Certificate(nothing, nothing, d, s.duration)
+    spacing = np.linalg.norm(h[ii] - h[jj], axis=1)
+    hinv = topo.coupling_inv
+    mix = np.abs(hinv[ii] - hinv[jj])  # (P, n)
+    # rho(t) = rho_inf + span exp(-k t): with one decay rate k for every drone and axis (the
+    # usual case), mix @ rho(t) = mix @ rho_inf + exp(-k t) mix @ span needs two products only.
+    span = fun.rho0 - fun.rho_inf
+    uniform = bool(np.all(fun.decay == fun.decay.flat[0]))
+    if uniform:
+        k = float(fun.decay.flat[0])
+        mix_inf, mix_span = mix @ fun.rho_inf, mix @ span
+
+    def decay_factor(t: float) -> float:
+        return 0.0 if np.isinf(t) else float(np.exp(-k * t))
+
+    def rho_at(t: float) -> np.ndarray:
+        return fun.rho_inf if np.isinf(t) else fun.at(t).rho
+
+    def paper_margin(t: float) -> np.ndarray:
+        rho = rho_at(t)
+        return spacing - rho[ii].sum(axis=1) - rho[jj].sum(axis=1) - d
+
+    def graph_margin(t: float) -> np.ndarray:
+        # (P, 3): per-axis bound on the relative tracking error of each pair
+        bound = mix_inf + decay_factor(t) * mix_span if uniform else mix @ rho_at(t)
+        return spacing - np.linalg.norm(bound, axis=1) - d
+
+    return Certificate(
+        paper=_report(paper_margin, pairs),
+        graph=_report(graph_margin, pairs),
+        safety_distance_m=d,
+        duration_s=s.duration,
+    )

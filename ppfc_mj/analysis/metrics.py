@@ -1,0 +1,125 @@
+"""Summary metrics of a run, computed from the result arrays (never inside the loop).
+
+Definitions (also in ``docs/scenarios.md``):
+
+* ``mse_position_m2``: mean over drones, axes and logged samples of ``(X - X_d)^2``, whole run.
+* ``mse_attitude_rad2``: the same for ``Xi - Xi_d`` (desired = the command-filtered attitude).
+* ``*_steady``: the same from ``metrics.steady_after`` seconds on (the start-up transient
+  dominates whole-run averages).
+* ``mean_thrust_n``: mean over drones and samples of the collective thrust actually produced
+  (sum of the four rotor forces).
+* ``convergence_time_s``: first time after which every drone's position error norm stays inside
+  ``metrics.settling_band``; ``null`` if it never does.
+* ``min_distance_m``: smallest centre-to-centre distance over all pairs and *every physics step*.
+* ``safe``: completed, minimum distance >= safety distance, no contact, no funnel breach.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ppfc_mj.analysis.certificate import certify
+from ppfc_mj.sim.result import RunResult
+
+__all__ = ["summarize", "PAPER_TABLE3", "table3_rows"]
+
+PAPER_TABLE3: dict[str, tuple[str, float, str]] = {
+    "mse_position_m2": ("MSE position", 0.005, "m^2"),
+    "mse_attitude_rad2": ("MSE attitude", 0.003, "rad^2"),
+    "min_distance_m": ("Minimum inter-drone distance", 0.42, "m"),
+    "mean_thrust_n": ("Average thrust", 12.5, "N"),
+    "convergence_time_s": ("Convergence time", 2.0, "s"),
+}
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return np.mod(a + np.pi, 2.0 * np.pi) - np.pi
+
+
+def _f(x: Any) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def summarize(result: RunResult) -> dict[str, Any]:
+    """All summary metrics of a run as a JSON-ready dict (see the module docstring)."""
+    s = result.scenario
+    t = result.t
+    pos_err = result.position - result.desired_position
+    att_err = _wrap(result.euler - result.euler_desired)
+    steady = t >= s.metrics.steady_after
+    err_norm = np.linalg.norm(pos_err, axis=2).max(axis=1) if t.size else np.zeros(0)
+    outside = np.flatnonzero(err_norm > s.metrics.settling_band)
+    if t.size == 0 or (outside.size and outside[-1] == t.size - 1):
+        convergence = None
+    else:
+        convergence = float(t[outside[-1] + 1]) if outside.size else float(t[0])
+    thrust = np.nansum(result.rotor_thrust, axis=2)
+    breaches = [e for e in result.events if e.kind == "funnel_breach"]
+    contacts = [e for e in result.events if e.kind == "contact"]
+    k = int(np.argmin(result.min_distance)) if result.min_distance.size else None
+    min_d = float(result.min_distance[k]) if k is not None else None
+    iota = np.abs(result.iota)
+    cert = certify(result.spec)
+    nothing_unsafe = not breaches and not contacts and (min_d is None or min_d >= s.safety.distance)
+    safe: bool | None
+    if result.status == "completed":
+        safe = nothing_unsafe
+    elif result.status == "interrupted" and nothing_unsafe:
+        safe = None  # unknown: the run did not finish, and nothing unsafe happened before
+    else:
+        safe = False
+    d_true = result.d_true_position[steady]
+    d_err = np.abs(result.d_hat_position[steady] - d_true)
+    summary: dict[str, Any] = {
+        "scenario": s.name,
+        "seed": s.seed,
+        "status": result.status,
+        "reason": result.reason,
+        "partial": result.partial,
+        "duration_s": s.duration,
+        "simulated_s": _f(t[-1]) if t.size else 0.0,
+        "steps": int(result.steps),
+        "wall_time_s": round(result.wall_time_s, 3),
+        "n_drones": s.n_drones,
+        "min_distance_m": _f(min_d),
+        "min_distance_pair": [int(v) for v in result.pairs[k]] if k is not None else None,
+        "min_distance_time_s": _f(result.min_distance_time[k]) if k is not None else None,
+        "safety_distance_m": s.safety.distance,
+        "collisions": len(contacts),
+        "funnel_breaches": len(breaches),
+        "max_funnel_ratio": _f(np.nanmax(iota)) if iota.size else None,
+        "mse_position_m2": _f(np.nanmean(pos_err**2)),
+        "mse_attitude_rad2": _f(np.nanmean(att_err**2)),
+        "mse_position_steady_m2": _f(np.nanmean(pos_err[steady] ** 2)) if steady.any() else None,
+        "mse_attitude_steady_rad2": _f(np.nanmean(att_err[steady] ** 2)) if steady.any() else None,
+        "final_position_error_m": _f(err_norm[steady].max()) if steady.any() else None,
+        "mean_thrust_n": _f(np.nanmean(thrust)),
+        "convergence_time_s": convergence,
+        "settling_band_m": s.metrics.settling_band,
+        "steady_after_s": s.metrics.steady_after,
+        "observer_error_position": _f(d_err.max() / np.abs(d_true).max())
+        if steady.any() and np.abs(d_true).max() > 0
+        else None,
+        "network_output_max": {
+            "position_ms2": _f(np.abs(result.network_position).max()) if t.size else None,
+            "attitude_rads2": _f(np.abs(result.network_attitude).max()) if t.size else None,
+        },
+        "safe": safe,
+        "a_priori_certificate": cert.to_dict(),
+        "events": [e.to_dict() for e in result.events],
+    }
+    return summary
+
+
+def table3_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """``(metric, measured, paper, unit)`` rows for the paper's Table 3."""
+    rows = []
+    for key, (label, paper, unit) in PAPER_TABLE3.items():
+        value = summary.get(key)
+        rows.append((label, "n/a" if value is None else f"{value:.4g}", f"{paper:g}", unit))
+    return rows

@@ -1,0 +1,208 @@
+"""The controller interface and the registry that ``controller.kind`` selects from.
+
+A controller sees only what drones can measure and share (:class:`Measurement`, over the
+topology) and their desired states (:class:`Desired`); it never sees the plant's truth. It is
+built from a :class:`ControllerContext` (the built scenario's topology, funnel, nominal model
+and control period) and its own parameter record, and each control step the closed loop calls
+:meth:`Controller.compute` (desired wrench), allocates the wrench to the rotors, and calls
+:meth:`Controller.commit` with the wrench the rotors really produced.
+
+A new controller is one module: a :class:`Controller` subclass registered with
+:func:`register_controller` under its ``kind``, plus its entry in the scenario schema. It runs on
+the numpy path as it is; it may also bring a compiled step (:meth:`Controller.compiled`, see
+:class:`CompiledController`) for ``controller.backend: numba``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+
+from ppfc_mj.control.laws.funnel import Funnel
+from ppfc_mj.control.topology import Topology
+
+__all__ = [
+    "Measurement",
+    "Desired",
+    "ControllerContext",
+    "Controller",
+    "CompiledController",
+    "register_controller",
+    "controller_class",
+    "controller_kinds",
+]
+
+
+@dataclass
+class Measurement:
+    """What the drones' sensors report at one control step.
+
+    Attributes:
+        position, velocity: ``(n, 3)`` world frame, m and m/s.
+        euler, euler_rate: ``(n, 3)`` ZYX Euler angles (rad) and their rates (rad/s).
+        rotation: ``(n, 3, 3)`` body -> world rotation consistent with ``euler``.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    euler: np.ndarray
+    euler_rate: np.ndarray
+    rotation: np.ndarray
+
+
+@dataclass
+class Desired:
+    """Each drone's desired state: the leader reference plus the drone's formation offset.
+
+    Attributes:
+        position, velocity, accel: ``(n, 3)`` ``X_id``, ``X_id_dot``, ``X_id_ddot``.
+        yaw, yaw_rate, yaw_accel: ``(n,)`` ``psi_d`` and its derivatives.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    accel: np.ndarray
+    yaw: np.ndarray
+    yaw_rate: np.ndarray
+    yaw_accel: np.ndarray
+
+
+@dataclass(frozen=True)
+class ControllerContext:
+    """What every controller is built from: the formation and the drones' nominal model.
+
+    Attributes:
+        topology: who hears whom (``H = Lap + B``).
+        funnel: the prescribed performance funnel of the formation error.
+        mass: ``(n,)`` nominal masses, kg; inertia: ``(n, 3)`` nominal principal inertias.
+        gravity: m/s^2; dt: control period, s.
+    """
+
+    topology: Topology
+    funnel: Funnel
+    mass: np.ndarray
+    inertia: np.ndarray
+    gravity: float
+    dt: float
+
+    @property
+    def n_drones(self) -> int:
+        return self.topology.n_drones
+
+
+@dataclass(frozen=True)
+class CompiledController:
+    """A controller's compiled step, for the compiled backend (``ppfc_mj.sim.compiled``).
+
+    Attributes:
+        pack: ``pack(controller) -> Layout``: the controller's buffers, filled from the numpy
+            controller's parameters and state (so both backends start from the same objects).
+        compute: a :func:`~ppfc_mj.lawkit.compiled_part`
+            ``compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)``:
+            desired ``(n, 3)`` position, velocity, acceleration and ``(n, 3)`` ``[psi_d,
+            psi_d_dot, psi_d_ddot]``, the measurement, the ``(n, 4)`` wrench to write; ``cf``,
+            ``ci`` the controller's buffers.
+        commit: ``commit(applied, rot, cf, ci)`` with the ``(n, 4)`` applied wrench.
+        telemetry: series name -> the float field holding it, ``(n, k)``.
+        breach: the int field holding the ``(n, 3)`` funnel-breach flags of the last step.
+    """
+
+    pack: Callable[[Any], Any]
+    compute: Callable[..., None]
+    commit: Callable[..., None]
+    telemetry: Mapping[str, IntEnum]
+    breach: IntEnum
+
+
+class Controller(ABC):
+    """Interface of a formation controller for ``n`` drones (see the module docstring).
+
+    Attributes:
+        kind: the ``controller.kind`` it is registered under.
+        telemetry_widths: telemetry series name -> values per drone (logged every log step).
+        breach: ``(n, 3)`` True where the last :meth:`compute` found ``|E| >= rho``.
+    """
+
+    kind: ClassVar[str] = ""
+    telemetry_widths: ClassVar[Mapping[str, int]] = {}
+    breach: np.ndarray
+
+    @abstractmethod
+    def __init__(self, context: ControllerContext, params: Any) -> None: ...
+
+    @classmethod
+    @abstractmethod
+    def params_from(cls, config: Mapping[str, Any]) -> Any:
+        """The parameter record from the scenario's ``controller`` block as a plain mapping."""
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Forget the state: the next :meth:`compute` is the first of a run."""
+
+    @abstractmethod
+    def compute(self, t: float, meas: Measurement, desired: Desired) -> np.ndarray:
+        """The desired wrench ``[U1, tau_x, tau_y, tau_z]`` ``(n, 4)`` at time ``t``."""
+
+    @abstractmethod
+    def commit(self, applied_wrench: np.ndarray, meas: Measurement) -> None:
+        """Advance the internal state with the ``(n, 4)`` wrench the rotors produced."""
+
+    @abstractmethod
+    def telemetry(self) -> Mapping[str, np.ndarray]:
+        """The current telemetry, ``(n, k)`` per name of :attr:`telemetry_widths`."""
+
+    @classmethod
+    def compiled(cls) -> CompiledController | None:
+        """The compiled step, or ``None`` (the controller then runs on the numpy path only)."""
+        return None
+
+
+_C = TypeVar("_C", bound=type[Controller])
+_REGISTRY: dict[str, type[Controller]] = {}
+
+
+def register_controller(kind: str) -> Callable[[_C], _C]:
+    """Class decorator: make a :class:`Controller` selectable as ``controller.kind: KIND``."""
+
+    def add(cls: _C) -> _C:
+        if kind in _REGISTRY:
+            raise ValueError(f"controller kind '{kind}' registered twice")
+        cls.kind = kind
+        _REGISTRY[kind] = cls
+        return cls
+
+    return add
+
+
+def controller_kinds() -> tuple[str, ...]:
+    _load_all()
+    return tuple(_REGISTRY)
+
+
+def controller_class(kind: str) -> type[Controller]:
+    """The controller registered as ``kind``.
+
+    Raises:
+        KeyError: naming the known kinds.
+    """
+    _load_all()
+    if kind not in _REGISTRY:
+        raise KeyError(f"unknown controller kind '{kind}'; known: {sorted(_REGISTRY)}")
+    return _REGISTRY[kind]
+
+
+def _load_all() -> None:
+    """Import every controller package of :mod:`ppfc_mj.control` (each registers itself)."""
+    import importlib
+    import pkgutil
+
+    import ppfc_mj.control as pkg
+
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if info.ispkg and info.name != "laws":
+            importlib.import_module(f"{pkg.__name__}.{info.name}")

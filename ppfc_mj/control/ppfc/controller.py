@@ -1,0 +1,224 @@
+"""The PPF / NDO / RBFNN controller on numpy: one call computes every drone's wrench.
+
+One control step (all arrays ``(n, 3)`` unless noted)::
+
+    X_tilde = X - X_d,  E = H X_tilde                         formation error
+    rho(t), (eps, r, eta, mu) = transform(E, E_dot)           funnel and error transform
+    S = Kp1 eps + eps_dot;   X_tilde_ddot = H^-1 E_ddot_des   position law
+    u_s = m (X_d_ddot + X_tilde_ddot + g e3 - nn_X - D_hat_X)
+    U1, (phi_d, theta_d) from u_s;  psi_d from the reference; command filter -> derivatives
+    u_r = I (Xi_d_ddot - f2 - nn_Xi - D_hat_Xi - Ka1 e_dot - beta tanh(S_a/o) - Ka2 S_a)
+    wrench = [U1, u_r] (n, 4)
+
+After the mixer has allocated (and possibly saturated) the wrench, :meth:`PPFController.commit`
+feeds back the wrench actually applied, which advances the observers and the networks. Every
+formula is a law of :mod:`ppfc_mj.control.laws`; :mod:`.compiled` calls the same ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from ppfc_mj.control.base import (
+    CompiledController,
+    Controller,
+    ControllerContext,
+    Desired,
+    Measurement,
+    register_controller,
+)
+from ppfc_mj.control.laws.attitude import attitude_error, attitude_torque, gyroscopic_terms
+from ppfc_mj.control.laws.command_filter import CommandFilter
+from ppfc_mj.control.laws.funnel import funnel_rates, funnel_value, transform_error
+from ppfc_mj.control.laws.network import RBFNetwork
+from ppfc_mj.control.laws.observer import DisturbanceObserver, thrust_accel, torque_accel
+from ppfc_mj.control.laws.position import (
+    collective_thrust,
+    desired_roll_pitch,
+    formation_accel_demand,
+    literal_accel_demand,
+    sliding_variable,
+    virtual_input,
+)
+from ppfc_mj.control.ppfc.params import NetworkParams, PPFCGains
+
+__all__ = ["PPFController", "Telemetry"]
+
+
+@dataclass
+class Telemetry:
+    """What one control step exposes for metrics and recordings (overwritten every step)."""
+
+    formation_error: np.ndarray  # E, m
+    funnel: np.ndarray  # rho, m
+    iota: np.ndarray  # E / rho (unclamped)
+    eps: np.ndarray  # transformed error
+    sliding: np.ndarray  # S
+    d_hat_position: np.ndarray  # m/s^2
+    d_hat_attitude: np.ndarray  # rad/s^2
+    network_position: np.ndarray  # m/s^2
+    network_attitude: np.ndarray  # rad/s^2
+    euler_desired: np.ndarray  # (phi_d, theta_d) filtered, psi_d; rad
+
+    @classmethod
+    def zeros(cls, n: int) -> Telemetry:
+        return cls(*(np.zeros((n, 3)) for _ in fields(cls)))
+
+
+@register_controller("ppfc")
+class PPFController(Controller):
+    """The paper's controller for ``n`` drones.
+
+    Args:
+        context: topology, funnel, nominal mass ``(n,)`` and inertia ``(n, 3)``, gravity and
+            control period.
+        params: gains and switches (:class:`PPFCGains`).
+    """
+
+    telemetry_widths = {f.name: 3 for f in fields(Telemetry)}
+
+    def __init__(self, context: ControllerContext, params: PPFCGains) -> None:
+        n = context.n_drones
+        self.context = context
+        self.n_drones = n
+        self.topology = context.topology
+        self.funnel = context.funnel
+        self.gains = params
+        self.mass = np.asarray(context.mass, dtype=float).reshape(n)
+        self.inertia = np.asarray(context.inertia, dtype=float).reshape(n, 3)
+        self.gravity = float(context.gravity)
+        self.dt = float(context.dt)
+        g = params
+        self.kp1, self.kp2 = np.asarray(g.kp1, float), np.asarray(g.kp2, float)
+        self.ka1, self.ka2 = np.asarray(g.ka1, float), np.asarray(g.ka2, float)
+        self.lift = np.array([0.0, 0.0, self.gravity])  # -f1
+        self.reset()
+
+    @classmethod
+    def params_from(cls, config: Mapping[str, Any]) -> PPFCGains:
+        """``controller`` block -> :class:`PPFCGains` (the keys are documented in
+        ``docs/scenarios.md``)."""
+        c = config
+        return PPFCGains(
+            kp1=tuple(c["kp1"]), kp2=tuple(c["kp2"]), ka1=tuple(c["ka1"]), ka2=tuple(c["ka2"]),
+            beta_position=c["beta_position"], beta_attitude=c["beta_attitude"],
+            width_position=c["width_position"], width_attitude=c["width_attitude"],
+            observer_enabled=c["observer"]["enabled"],
+            observer_gain_position=c["observer"]["gain_position"],
+            observer_gain_attitude=c["observer"]["gain_attitude"],
+            network=NetworkParams(**c["network"]),
+            filter_frequency=c["command_filter"]["natural_frequency"],
+            filter_damping=c["command_filter"]["damping"],
+            thrust_mode=c["thrust_mode"], coupling=c["coupling"],
+            position_law=c["position_law"], breach_clamp=c["breach_clamp"],
+        )  # fmt: skip
+
+    def reset(self) -> None:
+        g, n = self.gains, self.n_drones
+        net = g.network
+        self.net_position = RBFNetwork(
+            n, net.n_nodes, net.position_span, net.position_width, net.scale, net.gamma,
+            net.leakage, net.enabled,
+        )  # fmt: skip
+        self.net_attitude = RBFNetwork(
+            n, net.n_nodes, net.attitude_span, net.attitude_width, net.scale, net.gamma,
+            net.leakage, net.enabled,
+        )  # fmt: skip
+        self.obs_position: DisturbanceObserver | None = None  # start on the first measurement
+        self.obs_attitude: DisturbanceObserver | None = None
+        self.cmd_filter: CommandFilter | None = None  # starts at rest on the first command
+        self.coupled_accel = np.zeros((n, 3))  # H^-1 E_ddot (the distributed variant's memory)
+        self.tel = Telemetry.zeros(n)
+        self.breach = np.zeros((n, 3), dtype=bool)
+
+    def compute(self, t: float, meas: Measurement, desired: Desired) -> np.ndarray:
+        """Wrench ``[U1, tau_x, tau_y, tau_z]`` ``(n, 4)``; sets :attr:`breach` where
+        ``|E| >= rho`` (a safety event for the caller)."""
+        g, tel, h = self.gains, self.tel, self.topology.coupling
+        # Formation error and funnel.
+        err = h @ (meas.position - desired.position)
+        err_dot = h @ (meas.velocity - desired.velocity)
+        rho, rho_dot, rho_ddot = funnel_value(self.funnel.rho0, self.funnel.rho_inf,
+                                              self.funnel.decay, t)  # fmt: skip
+        eta, eta_dot = funnel_rates(rho, rho_dot, rho_ddot)
+        tel.formation_error[:], tel.funnel[:] = err, rho
+        tel.iota[:] = err / rho
+        self.breach = np.abs(tel.iota) >= 1.0
+        _, eps, eps_dot, r, mu = transform_error(err, err_dot, rho, rho_dot, eta, eta_dot,
+                                                 g.breach_clamp)  # fmt: skip
+        s = sliding_variable(self.kp1, eps, eps_dot)
+        tel.eps[:], tel.sliding[:] = eps, s
+        # Position law.
+        args = (s, eps_dot, r, mu, self.kp1, self.kp2, g.beta_position, g.width_position)
+        if g.position_law == "normalized":
+            e_ddot, direct = formation_accel_demand(*args), 0.0
+        else:
+            e_ddot, direct = literal_accel_demand(*args)
+        if g.coupling == "inverse":
+            self.coupled_accel = self.topology.coupling_inv @ e_ddot
+        else:  # each drone divides by h_ii and uses its neighbours' last accelerations
+            diag = np.diag(h)
+            off = h - np.diag(diag)
+            self.coupled_accel = (e_ddot - off @ self.coupled_accel) / diag[:, None]
+        tracking = self.coupled_accel + direct
+        nn_x = self.net_position.evaluate(meas.velocity)
+        nn_a = self.net_attitude.evaluate(meas.euler_rate)
+        if self.obs_position is None:  # xi(0) = q_dot(0), D_hat(0) = 0
+            self.obs_position = DisturbanceObserver(
+                g.observer_gain_position, meas.velocity, g.observer_enabled
+            )
+            self.obs_attitude = DisturbanceObserver(
+                g.observer_gain_attitude, meas.euler_rate, g.observer_enabled
+            )
+        d_x = self.obs_position.estimate(meas.velocity)
+        d_a = self.obs_attitude.estimate(meas.euler_rate)
+        u = virtual_input(desired.accel, tracking, nn_x, d_x, self.lift, self.mass[:, None])
+        ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
+        u1 = collective_thrust(ux, uy, uz, meas.euler[:, 0], meas.euler[:, 1],
+                               g.thrust_mode == "norm")  # fmt: skip
+        roll_pitch = np.stack(desired_roll_pitch(ux, uy, uz, desired.yaw), axis=1)
+        if self.cmd_filter is None:
+            self.cmd_filter = CommandFilter(
+                roll_pitch, g.filter_frequency, g.filter_damping, self.dt
+            )
+        self.cmd_filter.update(roll_pitch)
+        euler_d = tel.euler_desired
+        euler_d[:, :2], euler_d[:, 2] = self.cmd_filter.value, desired.yaw
+        rate_d = np.column_stack([self.cmd_filter.rate, desired.yaw_rate])
+        accel_d = np.column_stack([self.cmd_filter.accel, desired.yaw_accel])
+        # Attitude law.
+        self.f2 = gyroscopic_terms(meas.euler_rate, self.inertia)
+        torque, s_a = attitude_torque(
+            attitude_error(meas.euler, euler_d), meas.euler_rate - rate_d, accel_d, self.f2,
+            nn_a, d_a, self.inertia, self.ka1, self.ka2, g.beta_attitude, g.width_attitude,
+        )  # fmt: skip
+        self.signal_position, self.signal_attitude = r * s, s_a
+        tel.d_hat_position[:], tel.d_hat_attitude[:] = d_x, d_a
+        tel.network_position[:], tel.network_attitude[:] = nn_x, nn_a
+        return np.column_stack([u1, torque])
+
+    def commit(self, applied_wrench: np.ndarray, meas: Measurement) -> None:
+        """Advance observers and networks with the wrench the rotors actually produced; the
+        thrust direction ``R e3`` is the measured one."""
+        tel = self.tel
+        accel_x = thrust_accel(applied_wrench[:, :1], meas.rotation[:, :, 2],
+                               self.mass[:, None], self.lift, tel.network_position)  # fmt: skip
+        self.obs_position.update(accel_x, self.dt)
+        accel_a = torque_accel(applied_wrench[:, 1:], self.inertia, self.f2,
+                               tel.network_attitude)  # fmt: skip
+        self.obs_attitude.update(accel_a, self.dt)
+        self.net_position.update(self.signal_position, self.dt)
+        self.net_attitude.update(self.signal_attitude, self.dt)
+
+    def telemetry(self) -> Mapping[str, np.ndarray]:
+        return {f.name: getattr(self.tel, f.name) for f in fields(Telemetry)}
+
+    @classmethod
+    def compiled(cls) -> CompiledController:
+        from ppfc_mj.control.ppfc.compiled import COMPILED
+
+        return COMPILED

@@ -1,0 +1,64 @@
+"""One copy of every law: small elementwise functions that numpy applies to arrays and numba
+compiles on scalars.
+
+A *law* is a plain Python function built from arithmetic, comparisons, numpy ufuncs
+(``np.exp``, ``np.tanh``, ``np.minimum``...), :func:`where` and other laws, and which indexes its
+small per-drone arrays only as ``a[..., k]``. Called with ``(n, 3)`` arrays it is the readable
+numpy reference (broadcasting does the loop over drones and axes). The compiled backend registers
+every law with numba (:mod:`ppfc_mj.jitkit`) and the compiled step calls the very same function
+on scalars, inlined into its loops. So a law exists once; the compiled step keeps only the
+buffer layout and the order of the calls.
+
+:func:`law` marks a law; :func:`compiled_part` marks a function that only the compiled step calls
+(the per-drone loops of a controller's compiled step, say). Both are recorded so that numba can
+be told about them and so that the numba cache is keyed on a digest of their source files (numba
+itself only watches the file of the function it caches).
+
+This module does not import numba: the numpy path never loads it.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+__all__ = ["law", "compiled_part", "where", "registered", "source_files"]
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+_REGISTERED: list[Callable[..., Any]] = []
+
+
+def law(fn: _F) -> _F:
+    """Mark ``fn`` as a law (elementwise, numpy- and numba-callable); returns it unchanged."""
+    if fn not in _REGISTERED:
+        _REGISTERED.append(fn)
+    return fn
+
+
+def compiled_part(fn: _F) -> _F:
+    """Mark ``fn`` as part of a compiled step (jittable, called only inside compiled code)."""
+    return law(fn)
+
+
+def where(cond: Any, a: Any, b: Any) -> Any:
+    """``a`` where ``cond`` holds, else ``b``: ``np.where`` on arrays, ``a if cond else b`` once
+    compiled (numba's ``np.where`` returns a 0-d array for scalars). Both branches are evaluated
+    on the numpy path: keep them finite."""
+    return np.where(cond, a, b)
+
+
+def registered() -> tuple[Callable[..., Any], ...]:
+    """Every function marked so far (modules register theirs when imported)."""
+    return tuple(_REGISTERED)
+
+
+def source_files() -> tuple[Path, ...]:
+    """The source files of every registered function, sorted (what the compiled code is made
+    of, besides the compiled step's own module)."""
+    files = {Path(inspect.getsourcefile(fn) or "").resolve() for fn in _REGISTERED}
+    files.add(Path(__file__).resolve())
+    return tuple(sorted(files))

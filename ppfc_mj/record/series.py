@@ -1,0 +1,162 @@
+"""The time series of the recording: distances, funnels, observers, networks, attitude, rotors."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from ppfc_mj.record.columns import ColumnSet
+from ppfc_mj.record.layout import NEAREST_PATH, TIMELINE, RecordingPlan, pair_path
+from ppfc_mj.record.style import (
+    AXES,
+    AXIS_COLORS,
+    EULER,
+    FUNNEL_COLOR,
+    ROTOR_COLORS,
+    SAFETY_LINE_COLOR,
+    Sets,
+    Style,
+    add_scalars,
+    add_style,
+    drone_color,
+    light,
+    line_style,
+)
+from ppfc_mj.sim.result import RunResult
+
+# --- time series -------------------------------------------------------------------------------
+
+
+def _series(sets: Sets, path: str, style: Style, values: np.ndarray) -> None:
+    """A styled scalar entity: static ``style``, ``values`` ``(T, k)`` on the timeline."""
+    add_style(sets.static, path, style)
+    add_scalars(sets.series, path, values)
+
+
+def log_distances(
+    sets: Sets, result: RunResult, summary: dict[str, Any], plan: RecordingPlan
+) -> None:
+    """The logged pairs' distances, the nearest-neighbour series, the safety line, the minimum."""
+    static, series = sets.static, sets.series
+    n, pairs = result.n_drones, np.asarray(result.pairs)
+    dist = np.asarray(result.pair_distance, dtype=float)
+    for k in plan.pairs:
+        i, j = (int(v) for v in pairs[k])
+        path = pair_path(i, j)
+        color = light(drone_color(i), 0.4 * j / max(1, n - 1))
+        add_style(static, path, line_style(f"drone{i}-drone{j}", color))
+        add_scalars(series, path, dist[:, k])
+    if plan.large:
+        names = [f"drone{i} nearest" for i in range(n)]
+        add_style(static, NEAREST_PATH, line_style(names, [drone_color(i) for i in range(n)]))
+        add_scalars(series, NEAREST_PATH, plan.nearest)
+    if result.t.size == 0:
+        return
+    d = result.scenario.safety.distance
+    add_style(
+        static, "/distance/safety", line_style(f"safety distance {d:g} m", SAFETY_LINE_COLOR, 2.5)
+    )
+    add_scalars(sets.ends, "/distance/safety", np.array([d, d]))
+    _log_minimum(sets, result, summary)
+
+
+def _log_minimum(sets: Sets, result: RunResult, summary: dict[str, Any]) -> None:
+    """``/distance/minimum``: one marked point at the run's closest approach."""
+    d_min, t_min = summary.get("min_distance_m"), summary.get("min_distance_time_s")
+    if d_min is None or t_min is None:
+        return
+    d = result.scenario.safety.distance
+    pair = summary.get("min_distance_pair") or ("?", "?")
+    name = f"minimum {d_min:.3f} m, drone{pair[0]}-drone{pair[1]}, t = {t_min:.2f} s"
+    marker = rr.SeriesPoints(
+        names=name,
+        colors=SAFETY_LINE_COLOR if d_min < d else (0, 0, 0),
+        markers="diamond",
+        marker_sizes=6.0,
+    )
+    sets.static.add_archetype("/distance/minimum", marker)
+    at = ColumnSet(TIMELINE, np.array([t_min], dtype=float))
+    add_scalars(at, "/distance/minimum", np.array([d_min]))
+    sets.extra += at.chunks()
+
+
+def _beside_style(names: tuple[list[str], list[str]], colors=AXIS_COLORS) -> Style:
+    """``under`` as wide light lines beneath ``over`` as thin lines, same colours."""
+    k = len(names[0])
+    under = [light(c, 0.6) for c in colors]
+    return line_style([*names[0], *names[1]], [*under, *colors], [4.0] * k + [1.5] * k)
+
+
+_FUNNEL_STYLES = [
+    line_style(
+        [f"E_{a}", f"+rho_{a}", f"-rho_{a}"],
+        [AXIS_COLORS[k], FUNNEL_COLOR, FUNNEL_COLOR],
+        [2.0, 1.5, 1.5],
+    )
+    for k, a in enumerate(AXES)
+]
+_EPS_STYLE = line_style([f"eps_{a}" for a in AXES], AXIS_COLORS)
+_OBSERVER_STYLE = _beside_style(([f"D_{a} true" for a in AXES], [f"D_hat_{a}" for a in AXES]))
+_NETWORK_STYLES = {
+    part: line_style([f"W^T S_{a} ({part})" for a in AXES], AXIS_COLORS)
+    for part in ("position", "attitude")
+}
+_ATTITUDE_STYLE = _beside_style(
+    ([f"{e} desired (deg)" for e in EULER], [f"{e} (deg)" for e in EULER])
+)
+_ROTOR_STYLE = _beside_style(
+    ([f"rotor{k} command" for k in range(4)], [f"rotor{k} thrust" for k in range(4)]),
+    ROTOR_COLORS,
+)
+
+
+def _drone_major(values: np.ndarray) -> np.ndarray:
+    """``(T, k, ..., m)`` -> contiguous ``(k, ..., T, m)``: each drone's series one block."""
+    return np.ascontiguousarray(np.moveaxis(np.asarray(values, dtype=np.float64), 0, -2))
+
+
+def log_drone_series(sets: Sets, result: RunResult, drones: range) -> None:
+    """Funnels, eps, observer, networks, attitude, rotors and U1 of ``drones`` (consecutive)."""
+    static, ends = sets.static, sets.ends
+    sl = slice(drones.start, drones.stop)
+    err, rho = result.formation_error[:, sl], result.funnel[:, sl]
+    funnel = _drone_major(np.stack([err, rho, -rho], axis=-1))  # (k, axis, T, [E, +rho, -rho])
+    eps = _drone_major(result.eps[:, sl])
+    parts = ("position", "attitude")
+    observer = {
+        p: _drone_major(
+            np.concatenate(
+                [getattr(result, f"d_true_{p}")[:, sl], getattr(result, f"d_hat_{p}")[:, sl]], -1
+            )
+        )
+        for p in parts
+    }
+    network = {p: _drone_major(getattr(result, f"network_{p}")[:, sl]) for p in parts}
+    euler = np.concatenate([result.euler_desired[:, sl], result.euler[:, sl]], axis=-1)
+    attitude = _drone_major(np.degrees(euler))
+    rotors = _drone_major(
+        np.concatenate([result.rotor_command[:, sl], result.rotor_thrust[:, sl]], axis=-1)
+    )
+    u1 = _drone_major(result.wrench[:, sl, :1])
+    limits = result.thrust_limits if result.thrust_limits is not None and result.t.size else None
+    for a, i in enumerate(drones):
+        for k, axis in enumerate(AXES):
+            _series(sets, f"/funnel/drone{i}/{axis}", _FUNNEL_STYLES[k], funnel[a, k])
+        _series(sets, f"/transformed_error/drone{i}", _EPS_STYLE, eps[a])
+        for p in parts:
+            _series(sets, f"/observer/drone{i}/{p}", _OBSERVER_STYLE, observer[p][a])
+            _series(sets, f"/network/drone{i}/{p}", _NETWORK_STYLES[p], network[p][a])
+        _series(sets, f"/attitude/drone{i}", _ATTITUDE_STYLE, attitude[a])
+        base = f"/rotors/drone{i}"
+        _series(sets, base, _ROTOR_STYLE, rotors[a])
+        for name, lim in zip(("min", "max"), limits if limits is not None else (), strict=True):
+            value = float(lim[i])
+            if np.isfinite(value):
+                path = f"{base}/limits/{name}"
+                add_style(
+                    static, path, line_style(f"thrust {name} {value:g} N", SAFETY_LINE_COLOR, 2.0)
+                )
+                add_scalars(ends, path, np.array([value, value]))
+        _series(sets, f"/u1/drone{i}", line_style(f"U1 drone{i} (N)", drone_color(i)), u1[a])

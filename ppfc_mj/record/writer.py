@@ -1,0 +1,241 @@
+"""The Rerun recording of a run: ``recording.rrd``, logged from the result arrays afterwards.
+
+Everything is on the ``sim_time`` timeline (a duration, one row per logged sample); styling is
+static. Entity tree::
+
+    /world/drone{i}                    Transform3D (world frame), body arms + rotor discs (static)
+    /world/drone{i}/safety             sphere of radius d/2, coloured by the distance margin
+    /world/trails/drone{i}             the drone's position, one point per sample (trail)
+    /world/reference, /world/slots     the reference path X_Ld and the formation slots X_Ld + h_i
+    /distance/drone{i}-drone{j}        inter-drone distance; /distance/safety, /distance/minimum
+    /distance/nearest                  (more than 16 drones) each drone's nearest-neighbour distance
+    /funnel/drone{i}/{x,y,z}           formation error E with its funnel +-rho
+    /transformed_error/drone{i}        eps, per axis
+    /observer/drone{i}/{position,attitude}   D_hat beside the true composite disturbance
+    /network/drone{i}/{position,attitude}                    RBF network outputs
+    /attitude/drone{i}                  roll, pitch, yaw beside their desired values, degrees
+    /rotors/drone{i}, .../limits/{min,max}   rotor thrusts beside commands, and the limits
+    /u1/drone{i}                        collective thrust U1
+    /run/status, /run/summary, /run/scenario, /run/events    text
+
+Pairs: up to 16 drones every pair has its ``/distance/drone{i}-drone{j}``. In larger formations
+(``n (n - 1) / 2`` series would dominate the file: 32,640 at 256 drones) a pair is logged when
+one of its drones is among the other's 4 closest drones by the pair's minimum distance over the
+run (physics rate), or when that minimum is below ``NEAR_FACTOR`` x the safety distance (the
+closest 4 n such pairs at most); ``/distance/nearest`` then has every drone's nearest-neighbour
+distance, and ``/run/status`` states the rule with its numbers. Details:
+:mod:`ppfc_mj.record.layout`.
+
+Two drones touch their safety spheres exactly when their distance equals the safety distance d.
+A sphere is green while the drone's nearest neighbour is farther than ``NEAR_FACTOR * d``, orange
+below that, red below ``d``.
+
+How (it has to be cheap next to a fast simulation): the component arrays are built in Arrow
+straight from the result arrays and go to Rerun as a few record batches, each cut into one chunk
+per entity by Rerun itself (:mod:`ppfc_mj.record.columns`), instead of one ``log`` /
+``send_columns`` call per entity and component with Rerun's per-call Python conversions. The
+blueprint goes first (a viewer streaming the file applies it from the start), then the data in
+groups, each sent as soon as it is built so that Rerun's writer thread encodes one group while
+Python builds the next. The file is written to ``NAME.tmp`` and renamed over ``NAME`` only once
+complete.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from ppfc_mj.errors import PpfcError
+from ppfc_mj.record.columns import ColumnSet, strings
+from ppfc_mj.record.layout import (
+    NEAR_FACTOR,
+    TIMELINE,
+    RecordingPlan,
+    default_blueprint,
+    drone_path,
+    pair_path,
+    plan_recording,
+)
+from ppfc_mj.record.scene3d import log_margins, log_world
+from ppfc_mj.record.series import log_distances, log_drone_series
+from ppfc_mj.record.style import Sets
+from ppfc_mj.sim.result import RunResult
+
+__all__ = [
+    "write_recording",
+    "default_blueprint",
+    "recording_id",
+    "RecordingError",
+    "TIMELINE",
+    "NEAR_FACTOR",
+    "drone_path",
+    "pair_path",
+]
+
+APPLICATION_ID = "ppfc-mj"
+SENDS_PER_RUN = 16  # the drones' series go to Rerun in up to this many groups (it encodes one
+# group while Python builds the next)
+
+
+class RecordingError(PpfcError):
+    """The recording cannot be written."""
+
+
+def recording_id(result: RunResult) -> uuid.UUID:
+    """Deterministic: the same scenario text, seed and duration give the same recording id."""
+    s = result.scenario
+    text = hashlib.sha256(s.source_text.encode()).hexdigest()[:16]
+    return uuid.uuid5(uuid.NAMESPACE_URL, f"ppfc-mj/{s.name}/seed{s.seed}/{s.duration}/{text}")
+
+
+def write_recording(result: RunResult, path: Path, summary: dict[str, Any] | None = None) -> Path:
+    """Write ``result`` as a Rerun recording with its default blueprint; return ``path``.
+
+    Written to ``path.name + ".tmp"`` and renamed over ``path`` once complete: an error (or
+    Ctrl-C) part-way leaves no file under the final name. A partial run (``result.partial``) is
+    recorded with what it has and marked ``PARTIAL`` in ``/run/status`` and the recording name.
+
+    Args:
+        result: the run (arrays at the scenario's logging rate).
+        path: the ``.rrd`` file to write.
+        summary: the run's metrics; defaults to ``result.summary``.
+    """
+    path = Path(path)
+    summary = result.summary if summary is None else summary
+    s = result.scenario
+    tmp = path.with_name(path.name + ".tmp")
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(result))
+    try:
+        plan = plan_recording(result, summary)
+        # The blueprint ahead of everything in the file: a viewer streaming the file applies it
+        # from the start (one arriving after the recording would find a blueprint made by the
+        # viewer's heuristics already active).
+        rec.save(tmp, default_blueprint=default_blueprint(result, summary, plan))
+        title = f"{s.name} (seed {s.seed})" + (" PARTIAL" if result.partial else "")
+        rec.send_recording_name(title)
+        _log_all(rec, result, summary, plan)
+        rec.disconnect()  # flushes everything to the file, then closes it
+        os.replace(tmp, path)
+    except BaseException as exc:
+        rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise RecordingError(f"{path}: cannot write the recording: {exc}") from exc
+        raise
+    return path
+
+
+def _log_all(
+    rec: rr.RecordingStream,
+    result: RunResult,
+    summary: dict[str, Any],
+    plan: RecordingPlan | None = None,
+) -> None:
+    """Build the entities' columns group by group, each group sent as soon as it is built: Rerun
+    encodes and writes one group (its own thread) while Python builds the next."""
+    plan = plan_recording(result, summary) if plan is None else plan
+    t = np.asarray(result.t, dtype=float)
+    series = ColumnSet(TIMELINE, t).index
+    ends = ColumnSet(TIMELINE, t[[0, -1]] if t.size else t).index  # two-point lines: first to last
+
+    def group() -> Sets:
+        return Sets(ColumnSet(TIMELINE), ColumnSet(TIMELINE, series), ColumnSet(TIMELINE, ends))
+
+    sets = group()
+    _log_documents(sets, result, summary, plan)
+    _log_events(sets, result)
+    log_world(sets, result)
+    log_margins(sets, result, plan)
+    rec.send_chunks(sets.chunks())
+    n = result.n_drones
+    step = max(1, n // SENDS_PER_RUN)
+    for lo in range(0, n, step):
+        sets = group()
+        log_drone_series(sets, result, range(lo, min(n, lo + step)))
+        rec.send_chunks(sets.chunks())
+    sets = group()  # a small group last: little left to encode once Python is done
+    log_distances(sets, result, summary, plan)
+    rec.send_chunks(sets.chunks())
+
+
+# --- text --------------------------------------------------------------------------------------
+
+
+def _log_documents(
+    sets: Sets, result: RunResult, summary: dict[str, Any], plan: RecordingPlan
+) -> None:
+    md, static = "text/markdown", sets.static
+    status = _status_text(result, summary, plan)
+    static.add_archetype("/run/status", rr.TextDocument(status, media_type=md))
+    summary_md = "```json\n" + json.dumps(summary, indent=2, default=str) + "\n```"
+    static.add_archetype("/run/summary", rr.TextDocument(summary_md, media_type=md))
+    source = result.scenario.source_text or "(scenario built in code: no source text)"
+    scenario_md = f"```yaml\n{source}\n```"
+    static.add_archetype("/run/scenario", rr.TextDocument(scenario_md, media_type=md))
+
+
+def _status_text(
+    result: RunResult, summary: dict[str, Any], plan: RecordingPlan | None = None
+) -> str:
+    """The markdown shown first: the verdict and why (``PARTIAL: reason`` for partial runs)."""
+    lines = []
+    if result.partial:
+        lines.append(f"# PARTIAL: {result.reason or result.status}\n")
+    verdict = {True: "SAFE", False: "UNSAFE", None: "UNKNOWN (the run did not finish)"}
+    lines.append(f"## {verdict.get(summary.get('safe'), 'UNKNOWN')}\n")
+    sim = summary.get("simulated_s") or 0.0
+    lines.append(
+        f"**{summary.get('scenario')}**, seed {summary.get('seed')}: status "
+        f"**{summary.get('status')}**, {sim:.2f} s of {summary.get('duration_s')} s simulated\n"
+    )
+    d_safe = summary.get("safety_distance_m")
+    d_min = summary.get("min_distance_m")
+    if d_min is not None:
+        pair = summary.get("min_distance_pair") or ("?", "?")
+        ok = "ok" if d_min >= d_safe else "**BELOW**"
+        lines.append(
+            f"- minimum distance **{d_min:.3f} m** (drone{pair[0]}-drone{pair[1]} at "
+            f"t = {summary.get('min_distance_time_s', 0.0):.2f} s): {ok} the safety distance "
+            f"{d_safe:g} m"
+        )
+    ratio = summary.get("max_funnel_ratio")
+    breaches = summary.get("funnel_breaches", 0)
+    lines.append(
+        f"- funnels: max |E|/rho = {ratio:.3f}, {breaches} breach(es)"
+        if ratio is not None
+        else f"- funnels: {breaches} breach(es)"
+    )
+    lines.append(f"- drone-drone contacts: {summary.get('collisions', 0)}")
+    cert = summary.get("a_priori_certificate") or {}
+    if cert:
+        holds = "holds" if cert.get("holds") else "does not hold"
+        lines.append(f"- a-priori certificate {holds}: {cert.get('reason', '')}")
+    if plan is not None:
+        lines += plan.describe()
+    return "\n".join(lines)
+
+
+def _log_events(sets: Sets, result: RunResult) -> None:
+    """``/run/events``: the partial marker (static) and the safety events at their times."""
+    if result.partial:
+        marker = rr.TextLog(f"PARTIAL: {result.reason}", level="ERROR")
+        sets.static.add_archetype("/run/events", marker)
+    if not result.events:
+        return
+    events = sorted(result.events, key=lambda e: e.time_s)
+    cols = ColumnSet(TIMELINE, np.array([e.time_s for e in events], dtype=float))
+    cols.add_instances(
+        "/run/events",
+        rr.TextLog.descriptor_text(),
+        strings(f"{e.kind}: {e.detail}" for e in events),
+    )
+    levels = ("WARN" if e.kind == "funnel_breach" else "ERROR" for e in events)
+    cols.add_instances("/run/events", rr.TextLog.descriptor_level(), strings(levels))
+    sets.extra += cols.chunks()

@@ -1,0 +1,105 @@
+"""The reference interface: kinds, their registries, and the table both backends read."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, TypeVar
+
+import numpy as np
+
+__all__ = [
+    "COLUMNS",
+    "Path",
+    "Yaw",
+    "Reference",
+    "ReferenceSample",
+    "path_kind",
+    "yaw_kind",
+    "path_kinds",
+    "yaw_kinds",
+]
+
+COLUMNS = 12
+"""Columns of a reference table: position (3), velocity (3), acceleration (3), yaw, yaw rate and
+yaw acceleration (world frame, z up; m, m/s, m/s^2, rad, rad/s, rad/s^2)."""
+
+
+class Path(Protocol):
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration ``(T, 3)`` each at the times ``t`` ``(T,)``."""
+        ...
+
+
+class Yaw(Protocol):
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Yaw, yaw rate, yaw acceleration ``(T,)`` each at the times ``t`` ``(T,)``."""
+        ...
+
+
+_T = TypeVar("_T")
+_PATHS: dict[str, type] = {}
+_YAWS: dict[str, type] = {}
+
+
+def _register(table: dict[str, type], kind: str) -> Callable[[type[_T]], type[_T]]:
+    def add(cls: type[_T]) -> type[_T]:
+        if kind in table:
+            raise ValueError(f"reference kind '{kind}' registered twice")
+        table[kind] = cls
+        return cls
+
+    return add
+
+
+def path_kind(kind: str) -> Callable[[type[_T]], type[_T]]:
+    """Class decorator: register a path under the scenario's ``reference.path.kind``."""
+    return _register(_PATHS, kind)
+
+
+def yaw_kind(kind: str) -> Callable[[type[_T]], type[_T]]:
+    """Class decorator: register a yaw reference under ``reference.yaw.kind``."""
+    return _register(_YAWS, kind)
+
+
+def path_kinds() -> dict[str, type]:
+    return dict(_PATHS)
+
+
+def yaw_kinds() -> dict[str, type]:
+    return dict(_YAWS)
+
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """The reference at one instant."""
+
+    position: np.ndarray  # (3,) m
+    velocity: np.ndarray  # (3,) m/s
+    accel: np.ndarray  # (3,) m/s^2
+    yaw: float  # rad
+    yaw_rate: float
+    yaw_accel: float
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A leader path and a yaw reference."""
+
+    path: Path
+    yaw: Yaw
+
+    def table(self, t: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``(T, COLUMNS)`` rows at the times ``t`` (see :data:`COLUMNS`)."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        if out is None:
+            out = np.empty((t.size, COLUMNS))
+        out[:, 0:3], out[:, 3:6], out[:, 6:9] = self.path(t)
+        out[:, 9], out[:, 10], out[:, 11] = self.yaw(t)
+        return out
+
+    def sample(self, t: float) -> ReferenceSample:
+        row = self.table(np.array([t]))[0]
+        return ReferenceSample(
+            row[0:3].copy(), row[3:6].copy(), row[6:9].copy(), row[9], row[10], row[11]
+        )

@@ -1,0 +1,311 @@
+"""Scenario files: reading YAML, ``--set`` overrides, and errors that name file, key and reason.
+
+Loading never executes YAML tags (a ``yaml.SafeLoader`` subclass that also rejects duplicate
+keys); every bad input raises :class:`ppfc_mj.ScenarioError`, whose message is one line
+``FILE: KEY.PATH: reason``. A ``formation`` block is expanded into ``drones`` and ``topology``
+here (:mod:`ppfc_mj.scenario.formations`).
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from ppfc_mj import reference
+from ppfc_mj.errors import ScenarioError
+from ppfc_mj.scenario.formations import expand
+from ppfc_mj.scenario.schema import (
+    EXPECTABLE,
+    UNION_TAGS,
+    FormationConfig,
+    ReferenceConfig,
+    Scenario,
+    _Strict,
+)
+
+__all__ = ["parse_scenario", "read_scenario", "apply_assignments", "StrictSafeLoader"]
+
+
+class _FormationParts(_Strict):
+    formation: FormationConfig
+    reference: ReferenceConfig = ReferenceConfig()
+
+
+def _key_path(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _model_at(loc: tuple[Any, ...]) -> type[BaseModel] | None:
+    """The pydantic model class that owns the key at ``loc`` (for "did you mean")."""
+    model: Any = Scenario
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        if isinstance(model, type) and issubclass(model, BaseModel):
+            field = model.model_fields.get(str(part))
+            if field is None:
+                return None
+            model = _unwrap(field.annotation)
+        else:
+            return None
+    return model if isinstance(model, type) and issubclass(model, BaseModel) else None
+
+
+def _unwrap(annotation: Any) -> Any:
+    """Peel tuple[...], Annotated, Optional down to a BaseModel class where there is one."""
+    for arg in getattr(annotation, "__args__", ()) or ():
+        found = _unwrap(arg)
+        if isinstance(found, type) and issubclass(found, BaseModel):
+            return found
+    return annotation
+
+
+def _explain(err: dict[str, Any]) -> tuple[str, str]:
+    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p in UNION_TAGS))
+    path = _key_path(loc)
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        model = _model_at(loc)
+        key = str(loc[-1])
+        reason = f"unknown key '{key}'"
+        if model is not None:
+            known = [k for k, f in model.model_fields.items() if not f.exclude]
+            close = difflib.get_close_matches(key, known, n=1, cutoff=0.5)
+            reason += (
+                f"; did you mean '{close[0]}'?" if close else f"; known keys: {', '.join(known)}"
+            )
+        return path, reason
+    if kind == "missing" and loc and isinstance(loc[-1], int):  # a vec3 with too few entries
+        return _key_path(loc[:-1]), f"must be a list of 3 numbers [x, y, z], got {_len(err)}"
+    if kind == "too_long" and _len(err) is not None and err.get("ctx", {}).get("max_length") == 3:
+        return path, f"must be a list of 3 numbers [x, y, z], got {_len(err)}"
+    if kind == "missing":
+        return path, "required key is missing"
+    if kind == "model_type":
+        return path, f"must be a mapping of keys (got {err.get('input')!r})"
+    if kind in ("finite_number",):
+        return path, "must be a finite number (not NaN or inf)"
+    if kind == "union_tag_invalid":
+        return path + ".kind" if path else "kind", err["msg"]
+    if kind == "union_tag_not_found":
+        return path, "needs a 'kind' key"
+    if kind == "tuple_type" or kind == "too_short" or kind == "too_long":
+        return path, err["msg"].replace("Tuple", "list").replace("tuple", "list")
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    return (
+        path,
+        f"{msg} (got {err.get('input')!r})" if "input" in err and kind != "model_type" else msg,
+    )
+
+
+def _len(err: dict[str, Any]) -> int | None:
+    value = err.get("input")
+    return len(value) if isinstance(value, (list, tuple)) else None
+
+
+def _check_expect(data: dict[str, Any], file: str | None) -> None:
+    """``expect`` names known metrics: ``safe: true|false``, the others ``{min: .., max: ..}``.
+
+    Checked on the raw data so the message names the metric and not a branch of the union.
+    """
+    expect = data.get("expect")
+    if not isinstance(expect, dict):
+        return  # the schema reports the wrong type
+    for name, value in expect.items():
+        key = f"expect.{name}"
+        if name not in EXPECTABLE:
+            close = difflib.get_close_matches(str(name), EXPECTABLE, n=1)
+            hint = (
+                f"did you mean '{close[0]}'?" if close else f"expectable: {', '.join(EXPECTABLE)}"
+            )
+            raise ScenarioError(file, key, f"unknown metric; {hint}")
+        if name == "safe" and not isinstance(value, bool):
+            raise ScenarioError(file, key, f"must be true or false (got {value!r})")
+        if name != "safe" and not isinstance(value, dict):
+            raise ScenarioError(
+                file, key, f"must be a bound {{min: ..., max: ...}} (got {value!r})"
+            )
+
+
+def parse_scenario(data: Any, file: str | None = None, text: str = "") -> Scenario:
+    """Validate a mapping (e.g. from YAML) against the schema into a :class:`Scenario`.
+
+    Schema only: :func:`ppfc_mj.parse_scenario` adds the cross-field checks of
+    :mod:`ppfc_mj.build`.
+
+    Raises:
+        ScenarioError: naming the file, the key path and the reason.
+    """
+    if not isinstance(data, dict):
+        kind = "empty" if data is None else f"a {type(data).__name__}"
+        raise ScenarioError(
+            file, "", f"the file must hold a mapping of scenario keys, it is {kind}"
+        )
+    _check_expect(data, file)
+    try:
+        data = _expand_formation(data, file)
+        scenario = Scenario.model_validate({**data, "source_file": file, "source_text": text})
+    except ValidationError as exc:
+        errors = exc.errors()
+        # ``expect`` values passed _check_expect: a bound's errors matter, not the bool branch's.
+        first = next((e for e in errors if e["loc"][:3:2] != ("expect", "bool")), errors[0])
+        path, reason = _explain(first)
+        raise ScenarioError(file, path, reason) from None
+    return scenario
+
+
+def _expand_formation(data: dict[str, Any], file: str | None) -> dict[str, Any]:
+    """A ``formation`` block becomes generated ``drones`` and ``topology``."""
+    if data.get("formation") is None:
+        return data
+    for key in ("drones", "topology"):
+        if key in data:
+            raise ScenarioError(
+                file, key, "a formation generates drones and topology: give one or the other"
+            )
+    parts = _FormationParts.model_validate(
+        {k: data[k] for k in ("formation", "reference") if k in data}
+    )
+    ref = reference.from_params(parts.reference.path.model_dump(), parts.reference.yaw.model_dump())
+    start = tuple(float(v) for v in ref.sample(0.0).position)
+    return expand(data, parts.formation, start)
+
+
+_SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+
+
+def apply_assignments(data: dict[str, Any], assignments: Sequence[str], file: str | None) -> None:
+    """Apply ``key.path=value`` overrides (value parsed as YAML) to raw scenario data in place.
+
+    ``drones[1].position=[1, 2, 0]`` and ``funnel.rho0=3`` both work; missing mappings on the
+    way are created, so the schema (not this function) decides whether a key exists.
+    """
+    for text in assignments:
+        key, sep, raw = text.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(file, key or text, "an override needs the form key.path=value")
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            raise ScenarioError(file, key, f"cannot parse the value {raw!r} as YAML") from None
+        steps: list[str | int] = []
+        for part in key.split("."):
+            m = _SEGMENT.match(part)
+            if m is None:
+                raise ScenarioError(file, key, f"'{part}' is not a key name")
+            steps.append(m.group(1))
+            steps.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
+        node: Any = data
+        for k, step in enumerate(steps[:-1]):
+            where = _key_path(tuple(steps[: k + 1]))
+            if isinstance(step, int):
+                if not isinstance(node, list) or step >= len(node):
+                    raise ScenarioError(file, where, "no such list entry to override")
+                node = node[step]
+            else:
+                if not isinstance(node, dict):
+                    raise ScenarioError(file, where, "is not a mapping")
+                node = node.setdefault(step, {})
+        last = steps[-1]
+        if isinstance(last, int):
+            if not isinstance(node, list) or last >= len(node):
+                raise ScenarioError(file, key, "no such list entry to override")
+        elif not isinstance(node, dict):
+            raise ScenarioError(file, key, "its parent is not a mapping")
+        node[last] = value
+
+
+class StrictSafeLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that rejects a key given twice in one mapping (safe_load keeps the last
+    one silently, so a second ``funnel:`` block would quietly replace the first)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key '{key}'", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _yaml_key_path(text: str, mark: Any) -> str:
+    """The key path of the YAML node at ``mark`` (``yaml.compose`` builds nodes, runs no tags)."""
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return ""
+    steps: list[Any] = []
+    while isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
+        if isinstance(node, yaml.MappingNode):
+            children = [(k.value, v) for k, v in node.value]
+        else:
+            children = list(enumerate(node.value))
+        for step, child in children:
+            if (
+                child.start_mark.index
+                <= mark.index
+                < max(child.end_mark.index, child.start_mark.index + 1)
+            ):
+                steps.append(step)
+                node = child
+                break
+        else:
+            break
+    return _key_path(tuple(steps))
+
+
+def read_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Read a scenario YAML file against the schema, with optional ``key.path=value`` overrides.
+
+    Schema only: :func:`ppfc_mj.load_scenario` adds the cross-field checks.
+
+    Raises:
+        ScenarioError: for every bad input (missing file, directory, empty file, YAML syntax,
+            duplicate keys, unknown keys, wrong types, NaN, out-of-range values).
+    """
+    p = Path(path)
+    file = str(path)
+    if not p.exists():
+        raise ScenarioError(file, "", "no such file")
+    if p.is_dir():
+        raise ScenarioError(file, "", "is a directory, not a scenario file")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(file, "", f"cannot be read: {exc}") from None
+    if not text.strip():
+        raise ScenarioError(file, "", "the file is empty")
+    try:
+        data = yaml.load(text, Loader=StrictSafeLoader)  # safe: a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        if isinstance(exc, yaml.constructor.ConstructorError):  # e.g. a !!python/... tag
+            key = _yaml_key_path(text, mark) if mark else ""
+            raise ScenarioError(file, key, f"YAML error{where}: {problem}") from None
+        raise ScenarioError(file, "", f"YAML syntax error{where}: {problem}") from None
+    if overrides:
+        if not isinstance(data, dict):
+            return parse_scenario(data, file=file, text=text)  # raises the "mapping" error
+        apply_assignments(data, overrides, file)
+        text += "".join(f"\n# override: {a}" for a in overrides)
+    return parse_scenario(data, file=file, text=text)

@@ -1,0 +1,379 @@
+"""The closed-loop kernel: one compiled call per physics step (``controller.backend: numba``).
+
+It does what :class:`~ppfc_mj.sim.numpy_step.NumpyStep` does, in the same order and
+through the same laws, drone by drone: the rotors' state after the previous ``mj_step`` (wrench
+route), the state read-out, pair distances and their minima, the divergence check; on control
+steps the desired states, the measurement, the controller's compiled ``compute``, the mixer, the
+rotor commands, the measured rotor thrusts and the controller's ``commit``; the truth effects,
+the logged row and the wrench route's rotor wrench. Python keeps ``mj_step``, contacts and
+events. This module holds only the buffer layout and that order: every formula is a law.
+
+The kernel is made per controller kind by :func:`kernel_for` (a closure over the controller's
+compiled ``compute`` and ``commit`` and the law version, see :mod:`ppfc_mj.jitkit`), compiled
+once and cached on disk; a changed law is a new cache key. Buffers: :class:`KF` / :class:`KI`
+(sim) and the controller's own (``CompiledController.pack``).
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from ppfc_mj.control.base import CompiledController
+from ppfc_mj.control.mixer import body_wrench, ideal_thrusts, saturated_thrusts
+from ppfc_mj.jitkit import (
+    CompiledStep,
+    ext_f64,
+    ext_i32,
+    fv1,
+    fv2,
+    fv3,
+    iv1,
+    iv2,
+)
+from ppfc_mj.rotation import (
+    body_to_euler_rates,
+    euler_to_rotation,
+    quat_to_rotation,
+    rotate,
+    rotation_to_euler,
+)
+from ppfc_mj.sim.events import Code
+from ppfc_mj.sim.result import PLANT_SERIES
+from ppfc_mj.world.effects.base import truth_wrench
+from ppfc_mj.world.rotors import clamp, lagged_force, rotor_sum
+from ppfc_mj.world.sensors import corrupt
+
+__all__ = ["kernel_for", "KF", "KI", "ROW", "BLOCK_START", "N_PAR"]
+
+KF = IntEnum(  # float fields
+    "KF",
+    "PAR OFFSETS DAMP_F DAMP_T REF EXO NOISE POSITION VELOCITY EULER EULER_RATE QUAT ROTATION "
+    "BODY_RATE M_POSITION M_VELOCITY M_EULER M_EULER_RATE M_ROTATION X_D V_D A_D YAW_D WRENCH "
+    "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
+    "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT MIN_D MIN_D2 MIN_T "
+    "SCRATCH",
+    start=0,
+)
+KI = IntEnum(  # int fields
+    "KI",
+    "PAR ACT_ADR CTRL_LIMITED LIMITED BODY_IDS PAIR_I PAIR_J IN_BREACH NEW_BREACH LOG_COLS TEL "
+    "WARN_IDS EXT",
+    start=0,
+)
+_DT, _FAR = 0, 1  # KF.PAR
+_N, _STEPS, _EVERY_CTRL, _EVERY_LOG, _START, _PER_DRONE, _NOISY, _WRENCH, _ROW, _STOP = range(10)
+_BLOCK = 10
+# The four measured channels, true and measured, are consecutive fields in the sensors' order.
+assert [KF.VELOCITY - KF.POSITION, KF.EULER - KF.POSITION, KF.EULER_RATE - KF.POSITION] == [1, 2, 3]
+assert [KF.M_EULER_RATE - KF.M_POSITION, KF.M_EULER - KF.M_POSITION] == [3, 2]
+N_PAR, ROW, BLOCK_START = 11, _ROW, _START  # KI.PAR: its size; where the row and block live
+_LOG_ORDER = ("position", "quat_wxyz", "velocity", "euler", "desired_position", "d_true_position",
+              "d_true_attitude", "wrench", "rotor_command", "rotor_thrust")  # fmt: skip
+assert tuple(PLANT_SERIES) == _LOG_ORDER, "_log_row writes the plant series in this order"
+_PAIR_COL = len(_LOG_ORDER)  # LOG_COLS[_PAIR_COL]: where the pair distances start in a row
+# Rows of KI.EXT: MuJoCo's arrays (the rotor arrays are the scene's on the wrench route).
+_QPOS, _QVEL, _CTRL, _ACT, _FORCE, _XFRC, _WARN = range(7)
+
+
+@njit
+def _read_state(qpos, qvel, f, ix):
+    """Position, quaternion, R, ZYX angles and Euler rates of every drone from qpos/qvel."""
+    pos, vel, quat = fv2(f, ix, KF.POSITION, 3), fv2(f, ix, KF.VELOCITY, 3), fv2(f, ix, KF.QUAT, 4)
+    rot, euler = fv3(f, ix, KF.ROTATION, 3, 3), fv2(f, ix, KF.EULER, 3)
+    rate, body = fv2(f, ix, KF.EULER_RATE, 3), fv2(f, ix, KF.BODY_RATE, 3)
+    for i in range(pos.shape[0]):
+        for c in range(3):
+            pos[i, c], vel[i, c], body[i, c] = qpos[7 * i + c], qvel[6 * i + c], qvel[6 * i + 3 + c]
+        for c in range(4):
+            quat[i, c] = qpos[7 * i + 3 + c]
+        r = rot[i]
+        (r[0, 0], r[0, 1], r[0, 2], r[1, 0], r[1, 1], r[1, 2], r[2, 0], r[2, 1],
+         r[2, 2]) = quat_to_rotation(quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3])  # fmt: skip
+        euler[i, 0], euler[i, 1], euler[i, 2] = rotation_to_euler(
+            r[0, 0], r[1, 0], r[2, 0], r[2, 1], r[2, 2]
+        )
+        rate[i, 0], rate[i, 1], rate[i, 2] = body_to_euler_rates(
+            euler[i, 0], euler[i, 1], body[i, 0], body[i, 1], body[i, 2]
+        )
+
+
+@njit
+def _distances(f, ix, t_seen, pair_log, log_now):
+    """Pair distances (logged on log steps) and each pair's minimum over every step."""
+    pos = fv2(f, ix, KF.POSITION, 3)
+    pi, pj = iv1(ix, KI.PAIR_I), iv1(ix, KI.PAIR_J)
+    min_d, min_d2, min_t = fv1(f, ix, KF.MIN_D), fv1(f, ix, KF.MIN_D2), fv1(f, ix, KF.MIN_T)
+    for q in range(pi.shape[0]):
+        a, b = pi[q], pj[q]
+        dx, dy, dz = pos[a, 0] - pos[b, 0], pos[a, 1] - pos[b, 1], pos[a, 2] - pos[b, 2]
+        d2 = dx * dx + dy * dy + dz * dz
+        if log_now:
+            pair_log[q] = np.sqrt(d2)
+        if d2 < min_d2[q]:  # sqrt is monotonic: only then can d < min_d
+            d = np.sqrt(d2)
+            if d < min_d[q]:
+                min_d[q], min_d2[q], min_t[q] = d, d2, t_seen
+
+
+@njit
+def _diverged(f, ix, warnings):
+    """Plant.divergence: an unstable-simulation warning, a non-finite or a runaway state."""
+    stride = iv2(ix, KI.EXT, 3)[_WARN, 2]
+    for w in iv1(ix, KI.WARN_IDS):
+        if warnings[w * stride]:
+            return True
+    pos, vel, far = fv2(f, ix, KF.POSITION, 3), fv2(f, ix, KF.VELOCITY, 3), 0.0
+    for i in range(pos.shape[0]):
+        for c in range(3):
+            if not (np.isfinite(pos[i, c]) and np.isfinite(vel[i, c])):
+                return True
+            far = max(far, abs(pos[i, c]))
+    return far > fv1(f, ix, KF.PAR)[_FAR]
+
+
+@njit
+def _desired_and_measured(f, ix, b, chunk, noisy):
+    """Desired states from reference row ``b``; the measurement (noise row ``chunk``)."""
+    ref, off = fv2(f, ix, KF.REF, 12), fv2(f, ix, KF.OFFSETS, 3)
+    x_d, v_d, a_d = fv2(f, ix, KF.X_D, 3), fv2(f, ix, KF.V_D, 3), fv2(f, ix, KF.A_D, 3)
+    yaw_d, noise = fv2(f, ix, KF.YAW_D, 3), fv2(f, ix, KF.NOISE, 3)  # [chunk][channel][i], c
+    rot, m_rot = fv3(f, ix, KF.ROTATION, 3, 3), fv3(f, ix, KF.M_ROTATION, 3, 3)
+    n = x_d.shape[0]
+    for channel in range(4):  # position, velocity, Euler angles, Euler rates
+        true, meas = fv2(f, ix, KF.POSITION + channel, 3), fv2(f, ix, KF.M_POSITION + channel, 3)
+        for i in range(n):
+            for c in range(3):
+                row = (4 * chunk + channel) * n + i
+                meas[i, c] = corrupt(true[i, c], noise[row, c]) if noisy else true[i, c]
+    e = fv2(f, ix, KF.M_EULER, 3)
+    for i in range(n):
+        for c in range(3):
+            x_d[i, c], v_d[i, c], a_d[i, c] = ref[b, c] + off[i, c], ref[b, 3 + c], ref[b, 6 + c]
+            yaw_d[i, c] = ref[b, 9 + c]
+        r = m_rot[i]
+        if noisy:
+            (r[0, 0], r[0, 1], r[0, 2], r[1, 0], r[1, 1], r[1, 2], r[2, 0], r[2, 1],
+             r[2, 2]) = euler_to_rotation(e[i, 0], e[i, 1], e[i, 2])  # fmt: skip
+        else:
+            r[:, :] = rot[i]
+
+
+@njit
+def _mix_and_command(f, ix, ctrl):
+    """Mixer (ideal or saturated) -> rotor commands; False if a thrust is not finite."""
+    w, out = fv2(f, ix, KF.WRENCH, 4), fv2(f, ix, KF.THRUSTS, 4)
+    inv, limited = fv3(f, ix, KF.INV, 4, 4), iv1(ix, KI.LIMITED)
+    lo, hi = fv1(f, ix, KF.THRUST_MIN), fv1(f, ix, KF.THRUST_MAX)
+    for i in range(w.shape[0]):
+        if limited[i]:
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = saturated_thrusts(
+                w[i, 0], w[i, 1], w[i, 2], w[i, 3], inv[i], lo[i], hi[i]
+            )
+        else:
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = ideal_thrusts(
+                w[i, 0], w[i, 1], w[i, 2], w[i, 3], inv[i]
+            )
+        for r in range(4):
+            if not np.isfinite(out[i, r]):
+                return False
+    for i in range(w.shape[0]):
+        for r in range(4):
+            ctrl[4 * i + r] = out[i, r]
+    return True
+
+
+@njit
+def _applied_wrench(f, ix, ctrl, act):
+    """Plant.measured_thrusts -> Mixer.thrusts_to_wrench: the wrench the rotors produce."""
+    applied, alloc = fv2(f, ix, KF.APPLIED, 4), fv3(f, ix, KF.ALLOC, 4, 4)
+    lo, hi, act_adr = fv1(f, ix, KF.THRUST_MIN), fv1(f, ix, KF.THRUST_MAX), iv2(ix, KI.ACT_ADR, 4)
+    m = fv1(f, ix, KF.SCRATCH)
+    for i in range(applied.shape[0]):
+        for r in range(4):
+            a = act_adr[i, r]
+            m[r] = act[a] if a >= 0 else clamp(ctrl[4 * i + r], lo[i], hi[i])
+        applied[i, 0], applied[i, 1], applied[i, 2], applied[i, 3] = body_wrench(
+            m[0], m[1], m[2], m[3], alloc[i]
+        )
+
+
+@njit
+def _truth(f, ix, b, per_drone):
+    """Plant.apply_truth: effect forces and body torques; the torques in the world frame."""
+    exo, rot = fv3(f, ix, KF.EXO, per_drone, 6), fv3(f, ix, KF.ROTATION, 3, 3)
+    vel, rate = fv2(f, ix, KF.VELOCITY, 3), fv2(f, ix, KF.EULER_RATE, 3)
+    cf, ct = fv2(f, ix, KF.DAMP_F, 3), fv2(f, ix, KF.DAMP_T, 3)
+    fw, tb = fv2(f, ix, KF.FORCE_WORLD, 3), fv2(f, ix, KF.TORQUE_BODY, 3)
+    tw = fv2(f, ix, KF.TORQUE_WORLD, 3)
+    m = exo.shape[1]
+    for i in range(vel.shape[0]):
+        e = i if m > 1 else 0
+        for c in range(3):
+            fw[i, c] = truth_wrench(cf[i, c], vel[i, c], exo[b, e, c])
+            tb[i, c] = truth_wrench(ct[i, c], rate[i, c], exo[b, e, 3 + c])
+        tw[i, 0], tw[i, 1], tw[i, 2] = rotate(rot[i], tb[i, 0], tb[i, 1], tb[i, 2])
+
+
+@njit
+def _put(out, col, a):
+    """``a`` (n, m) into ``out[col : col + n m]``, drone-major (as ``series[row] = a``)."""
+    for i in range(a.shape[0]):
+        for c in range(a.shape[1]):
+            out[col + a.shape[1] * i + c] = a[i, c]
+
+
+@njit
+def _log_row(f, ix, cf, ci, b, out, rotor_force):
+    """The truth, the commands and the controller's telemetry into one log row."""
+    cols, tel = iv1(ix, KI.LOG_COLS), iv2(ix, KI.TEL, 2)
+    ref, off = fv2(f, ix, KF.REF, 12), fv2(f, ix, KF.OFFSETS, 3)
+    euler, mass, inertia = fv2(f, ix, KF.EULER, 3), fv1(f, ix, KF.MASS), fv2(f, ix, KF.INERTIA, 3)
+    fw, tb = fv2(f, ix, KF.FORCE_WORLD, 3), fv2(f, ix, KF.TORQUE_BODY, 3)
+    _put(out, cols[0], fv2(f, ix, KF.POSITION, 3))
+    _put(out, cols[1], fv2(f, ix, KF.QUAT, 4))
+    _put(out, cols[2], fv2(f, ix, KF.VELOCITY, 3))
+    _put(out, cols[3], euler)
+    for i in range(mass.shape[0]):
+        for c in range(3):
+            out[cols[4] + 3 * i + c] = ref[b, c] + off[i, c]
+            out[cols[5] + 3 * i + c] = fw[i, c] / mass[i]
+        (out[cols[6] + 3 * i], out[cols[6] + 3 * i + 1],
+         out[cols[6] + 3 * i + 2]) = body_to_euler_rates(
+            euler[i, 0], euler[i, 1], tb[i, 0] / inertia[i, 0], tb[i, 1] / inertia[i, 1],
+            tb[i, 2] / inertia[i, 2])  # fmt: skip
+    _put(out, cols[7], fv2(f, ix, KF.WRENCH, 4))
+    _put(out, cols[8], fv2(f, ix, KF.THRUSTS, 4))
+    for q in range(rotor_force.shape[0]):
+        out[cols[9] + q] = rotor_force[q]
+    for k in range(tel.shape[0]):  # the controller's telemetry fields, as they are
+        src = fv1(cf, ci, tel[k, 0])
+        for q in range(src.shape[0]):
+            out[tel[k, 1] + q] = src[q]
+
+
+@njit
+def _rotors(f, ix, ctrl, act, xfrc):
+    """Wrench route: the rotor forces of the coming step (exact motor filter) at the rotor
+    sites, added to the truth wrench in xfrc_applied."""
+    nxt, uw = fv2(f, ix, KF.ROTOR_NEXT, 4), fv3(f, ix, KF.ROTOR_WRENCH, 4, 6)
+    act_adr, lim = iv2(ix, KI.ACT_ADR, 4), iv2(ix, KI.CTRL_LIMITED, 4)
+    lo, hi = fv2(f, ix, KF.CTRL_LO, 4), fv2(f, ix, KF.CTRL_HI, 4)
+    tau, gain = fv2(f, ix, KF.LAG_TAU, 4), fv2(f, ix, KF.LAG_GAIN, 4)
+    rot, ids = fv3(f, ix, KF.ROTATION, 3, 3), iv1(ix, KI.BODY_IDS)
+    fw, tw = fv2(f, ix, KF.FORCE_WORLD, 3), fv2(f, ix, KF.TORQUE_WORLD, 3)
+    body = fv1(f, ix, KF.SCRATCH)
+    for i in range(nxt.shape[0]):
+        for r in range(4):
+            u = ctrl[4 * i + r]
+            u = clamp(u, lo[i, r], hi[i, r]) if lim[i, r] else u
+            a = act_adr[i, r]
+            nxt[i, r] = lagged_force(u, act[a], tau[i, r], gain[i, r]) if a >= 0 else u
+        w = uw[i]
+        for c in range(6):
+            body[c] = rotor_sum(nxt[i, 0], nxt[i, 1], nxt[i, 2], nxt[i, 3],
+                                w[0, c], w[1, c], w[2, c], w[3, c])  # fmt: skip
+        force = rotate(rot[i], body[0], body[1], body[2])
+        torque = rotate(rot[i], body[3], body[4], body[5])
+        for c in range(3):
+            xfrc[ids[i], c] = fw[i, c] + force[c]
+            xfrc[ids[i], 3 + c] = tw[i, c] + torque[c]
+
+
+def _make(compute, commit, breach_field: int):
+    def make(law_version: int):
+        def closed_loop_step(k, f, ix, cf, ci, log):
+            """Physics step ``k`` around ``mj_step``; :class:`Code` bits (``k < 0``: the law
+            version, to compile or load the kernel without touching anything)."""
+            if k < 0:
+                return law_version
+            par, qp = fv1(f, ix, KF.PAR), iv1(ix, KI.PAR)
+            b = k - qp[_START]
+            if b < 0 or b >= qp[_BLOCK]:
+                return Code.INPUTS
+            ext = iv2(ix, KI.EXT, 3)
+            qpos, qvel, ctrl = ext_f64(ext, _QPOS), ext_f64(ext, _QVEL), ext_f64(ext, _CTRL)
+            act, rotor_force = ext_f64(ext, _ACT), ext_f64(ext, _FORCE)
+            xfrc, warnings = ext_f64(ext, _XFRC).reshape((-1, 6)), ext_i32(ext, _WARN)
+            n, t, wrench_route = qp[_N], k * par[_DT], qp[_WRENCH] != 0
+            nxt, act_adr = fv2(f, ix, KF.ROTOR_NEXT, 4), iv2(ix, KI.ACT_ADR, 4)
+            if k > 0 and wrench_route:  # the rotors' state after the mj_step of step k - 1
+                for i in range(n):
+                    for r in range(4):
+                        if act_adr[i, r] >= 0:
+                            act[act_adr[i, r]] = nxt[i, r]
+                        rotor_force[4 * i + r] = nxt[i, r]
+            _read_state(qpos, qvel, f, ix)
+            row, log_now = qp[_ROW], k % qp[_EVERY_LOG] == 0
+            t_seen = 0.0 if k == 0 else (k - 1) * par[_DT] + par[_DT]
+            _distances(f, ix, t_seen, log[row, iv1(ix, KI.LOG_COLS)[_PAIR_COL] :], log_now)
+            if k > 0 and _diverged(f, ix, warnings):
+                return Code.DIVERGED
+            code = 0
+            if k % qp[_EVERY_CTRL] == 0 and k < qp[_STEPS]:
+                _desired_and_measured(f, ix, b, b // qp[_EVERY_CTRL], qp[_NOISY] != 0)
+                rot = fv3(f, ix, KF.M_ROTATION, 3, 3)
+                compute(
+                    t,
+                    fv2(f, ix, KF.X_D, 3),
+                    fv2(f, ix, KF.V_D, 3),
+                    fv2(f, ix, KF.A_D, 3),
+                    fv2(f, ix, KF.YAW_D, 3),
+                    fv2(f, ix, KF.M_POSITION, 3),
+                    fv2(f, ix, KF.M_VELOCITY, 3),
+                    fv2(f, ix, KF.M_EULER, 3),
+                    fv2(f, ix, KF.M_EULER_RATE, 3),
+                    rot,
+                    fv2(f, ix, KF.WRENCH, 4),
+                    cf,
+                    ci,
+                )
+                breach, seen = iv2(ci, breach_field, 3), iv2(ix, KI.IN_BREACH, 3)
+                new = iv2(ix, KI.NEW_BREACH, 3)
+                for i in range(n):
+                    for c in range(3):
+                        new[i, c] = 1 if breach[i, c] and not seen[i, c] else 0
+                        if new[i, c]:
+                            code |= Code.NEW_BREACH | (Code.STOP if qp[_STOP] else 0)
+                if not _mix_and_command(f, ix, ctrl):
+                    return code | Code.BAD_THRUST
+                _applied_wrench(f, ix, ctrl, act)
+                commit(fv2(f, ix, KF.APPLIED, 4), rot, cf, ci)
+                for i in range(n):
+                    for c in range(3):
+                        seen[i, c] |= breach[i, c]
+            _truth(f, ix, b, qp[_PER_DRONE])
+            if log_now:
+                _log_row(f, ix, cf, ci, b, log[row], rotor_force)
+                qp[_ROW] = row + 1
+            if not wrench_route or k == qp[_STEPS] or code & Code.STOP:
+                fw, tw, ids = fv2(f, ix, KF.FORCE_WORLD, 3), fv2(f, ix, KF.TORQUE_WORLD, 3), \
+                    iv1(ix, KI.BODY_IDS)  # fmt: skip
+                for i in range(n):
+                    for c in range(3):
+                        xfrc[ids[i], c], xfrc[ids[i], 3 + c] = fw[i, c], tw[i, c]
+            else:
+                _rotors(f, ix, ctrl, act, xfrc)
+            return code
+
+        return closed_loop_step
+
+    return make
+
+
+_KERNELS: dict[tuple[str, str], CompiledStep] = {}
+
+
+def kernel_for(compiled: CompiledController) -> CompiledStep:
+    """The closed-loop kernel for a controller's compiled step (made once per process)."""
+    key = (compiled.compute.__module__, compiled.compute.__qualname__)
+    if key not in _KERNELS:
+        _KERNELS[key] = CompiledStep(
+            _make(compiled.compute, compiled.commit, int(compiled.breach)),
+            "closed-loop kernel",
+            Path(__file__),
+        )
+    return _KERNELS[key]

@@ -1,0 +1,129 @@
+"""The closed loop: one skeleton for both backends, from a built run to its result arrays.
+
+:func:`run` makes the parts of a :class:`~ppfc_mj.build.RunSpec`, picks the backend
+(``controller.backend``: ``numba`` the compiled kernel, ``numpy`` the readable reference) and
+steps it: each physics step the backend does everything around ``mj_step`` and returns
+:class:`~ppfc_mj.sim.events.Code` bits; this loop turns them into events, stops where the
+scenario says, calls ``mj_step`` and records contacts. The backends only write arrays; the
+metrics and the recording are made from the :class:`~ppfc_mj.sim.result.RunResult` afterwards.
+Failures never lose what was computed: a funnel breach (when the scenario says stop), a diverging
+simulation and Ctrl-C all return the rows logged so far with a status and a reason.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ppfc_mj.build import RunSpec
+from ppfc_mj.sim.events import Code, breach_events, contact_events
+from ppfc_mj.sim.parts import make_parts
+from ppfc_mj.sim.result import RunResult, SafetyEvent
+
+__all__ = ["run"]
+
+
+def run(
+    spec: RunSpec,
+    *,
+    progress: bool = False,
+    on_block: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Fly a built run headless and return its arrays (no summary: see ``ppfc_mj.simulate``).
+
+    Args:
+        spec: the built run.
+        progress: show a progress bar on stderr.
+        on_block: called as ``on_block(steps_done, steps_total)`` about every 1 % of the run.
+    """
+    parts = make_parts(spec)
+    parts.scene.reset()
+    rng = np.random.default_rng(spec.scenario.seed)
+    if spec.scenario.controller.backend == "numba":
+        from ppfc_mj.sim.compiled import CompiledBackend  # loads numba only when asked
+
+        backend = CompiledBackend(parts, rng)  # compiles the kernel, or loads it from the cache
+    else:
+        from ppfc_mj.sim.numpy_step import NumpyStep
+
+        backend = NumpyStep(parts, rng)
+    plant, data = parts.plant, parts.scene.data
+    tm = spec.timing
+    dt, n_steps = tm.dt, tm.n_steps
+    stop_on_breach = spec.scenario.controller.on_breach == "stop"
+    events: list[SafetyEvent] = []
+    in_contact: set[tuple[int, int]] = set()
+    status, reason = "completed", ""
+    bar = _progress_bar(n_steps, spec.scenario.name) if progress else None
+    block = max(1, n_steps // 100)
+    step_fn, advance, refill = backend.step, backend.advance, backend.refill
+    track = bar is not None or on_block is not None
+    step = 0
+    wall0 = time.perf_counter()
+    try:
+        for step in range(n_steps + 1):
+            code = step_fn(step)
+            if code & Code.INPUTS:  # the next block of time-only inputs
+                refill(step)
+                code = step_fn(step)
+            if code:
+                t = step * dt
+                if code & (Code.DIVERGED | Code.BAD_THRUST):
+                    if code & Code.DIVERGED:  # the state after the mj_step of step - 1
+                        step -= 1
+                        t = step * dt + dt
+                        plant.read()
+                        why = plant.divergence()
+                    else:
+                        bad = np.flatnonzero(~np.isfinite(backend.thrusts).all(axis=1)).tolist()
+                        why = f"non-finite rotor thrust commanded for drones {bad}"
+                    status, reason = "diverged", f"{why} at t = {t:.3f} s"
+                    events.append(SafetyEvent("diverged", t, (), detail=why))
+                    break
+                if code & Code.NEW_BREACH:
+                    events.extend(breach_events(backend.new_breach, backend.iota, t))
+                    if stop_on_breach:
+                        status = "stopped_on_breach"
+                        reason = events[-1].detail + f" at t = {t:.3f} s"
+                        break
+            if step == n_steps:
+                break
+            advance()
+            if data.ncon:
+                events.extend(contact_events(plant.drone_contacts(), in_contact, step * dt + dt))
+            if track and step % block == 0:
+                if bar is not None:
+                    bar.update(block)
+                if on_block is not None:
+                    on_block(step, n_steps)
+    except KeyboardInterrupt:
+        status, reason = "interrupted", f"interrupted by the user at t = {step * dt:.3f} s"
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - wall0
+    rows = backend.rows
+    return RunResult(
+        spec=spec,
+        t=(np.arange(rows) * tm.every_log) * dt,
+        series=backend.series(rows),
+        pairs=backend.pairs,
+        pair_distance=np.ascontiguousarray(backend.pair_log[:rows]),
+        min_distance=backend.min_distance.copy(),
+        min_distance_time=backend.min_distance_time.copy(),
+        steps=step,
+        status=status,
+        reason=reason,
+        events=events,
+        wall_time_s=wall,
+        thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
+    )
+
+
+def _progress_bar(total: int, name: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=name, unit="step", unit_scale=True, leave=False, file=sys.stderr)

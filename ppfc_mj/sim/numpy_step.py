@@ -1,0 +1,144 @@
+"""The readable reference backend (``controller.backend: numpy``): one step on numpy arrays.
+
+:meth:`NumpyStep.step` does, for every drone at once, what the compiled kernel does
+(:mod:`ppfc_mj.sim.compiled`), in the same order and through the same laws: the state after the
+previous ``mj_step``, pair distances and their minima, the divergence check; on control steps
+the measurement, the controller, the mixer, the rotor commands and the controller's commit with
+the thrust the rotors produce; the truth effects; the logged row. :meth:`NumpyStep.advance` is
+the physics step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ppfc_mj.control.base import Desired, Measurement
+from ppfc_mj.rotation import body_rates_to_euler_rates, euler_zyx_to_matrix
+from ppfc_mj.sim.events import Code
+from ppfc_mj.sim.parts import Inputs, LoopParts
+from ppfc_mj.sim.result import series_shapes
+from ppfc_mj.world.sensors import corrupt
+from ppfc_mj.world.state import DroneState
+
+__all__ = ["NumpyStep", "measure"]
+
+
+def measure(state: DroneState, noise: np.ndarray | None) -> Measurement:
+    """What the sensors report: the true state plus the corruption ``noise`` ``(4, n, 3)``
+    (position, velocity, Euler angles, Euler rates); the rotation of the noisy angles."""
+    if noise is None:
+        return Measurement(state.position, state.velocity, state.euler, state.euler_rate,
+                           state.rotation)  # fmt: skip
+    euler = corrupt(state.euler, noise[2])
+    return Measurement(
+        corrupt(state.position, noise[0]), corrupt(state.velocity, noise[1]), euler,
+        corrupt(state.euler_rate, noise[3]), euler_zyx_to_matrix(euler),
+    )  # fmt: skip
+
+
+class NumpyStep:
+    """The reference step for the parts of one run (their scene must have been reset)."""
+
+    def __init__(self, parts: LoopParts, rng: np.random.Generator) -> None:
+        spec = parts.spec
+        self.parts, self.inputs = parts, Inputs(spec, parts.plant.truth, rng)
+        n, rows = spec.n_drones, spec.timing.n_rows
+        shapes = series_shapes(n, type(parts.controller).telemetry_widths)
+        self.series_buffers = {
+            name: np.full((rows, *shape), np.nan) for name, shape in shapes.items()
+        }
+        self._ii, self._jj = np.triu_indices(n, k=1)
+        self.pairs = np.stack([self._ii, self._jj], axis=1)
+        self.pair_log = np.full((rows, len(self._ii)), np.nan)
+        self.min_distance = np.full(len(self._ii), np.inf)
+        self.min_distance_time = np.zeros(len(self._ii))
+        self.in_breach = np.zeros((n, 3), dtype=bool)
+        self.new_breach = np.zeros((n, 3), dtype=bool)
+        self.thrusts = np.zeros((n, 4))
+        self.wrench = np.zeros((n, 4))
+        self.rows = 0
+        self._stop_on_breach = spec.scenario.controller.on_breach == "stop"
+
+    def series(self, rows: int) -> dict[str, np.ndarray]:
+        return {name: v[:rows] for name, v in self.series_buffers.items()}
+
+    @property
+    def iota(self) -> np.ndarray:
+        return self.parts.controller.telemetry()["iota"]
+
+    def step(self, k: int) -> int:
+        """Everything of physics step ``k`` around ``mj_step``; returns :class:`Code` bits."""
+        p, inputs = self.parts, self.inputs
+        plant, tm = p.plant, p.spec.timing
+        b = k - inputs.start
+        if not 0 <= b < inputs.block:
+            return Code.INPUTS
+        state = plant.read()
+        t = k * tm.dt
+        log_now = k % tm.every_log == 0
+        self._track_distances(state, 0.0 if k == 0 else (k - 1) * tm.dt + tm.dt, log_now)
+        if k > 0 and plant.divergence():
+            return Code.DIVERGED
+        code = 0
+        if k % tm.every_ctrl == 0 and k < tm.n_steps:
+            ref, n = inputs.reference[b], p.spec.n_drones
+            desired = Desired(
+                ref[0:3] + p.spec.offsets, np.broadcast_to(ref[3:6], (n, 3)),
+                np.broadcast_to(ref[6:9], (n, 3)), np.full(n, ref[9]), np.full(n, ref[10]),
+                np.full(n, ref[11]),
+            )  # fmt: skip
+            meas = measure(state, inputs.noise[b // tm.every_ctrl] if inputs.noisy else None)
+            ctrl = p.controller
+            self.wrench = ctrl.compute(t, meas, desired)
+            np.greater(ctrl.breach, self.in_breach, out=self.new_breach)
+            if self.new_breach.any():
+                code |= Code.NEW_BREACH | (Code.STOP if self._stop_on_breach else 0)
+            self.thrusts = p.mixer.wrench_to_thrusts(self.wrench)
+            if not np.isfinite(self.thrusts).all():
+                return code | Code.BAD_THRUST
+            plant.set_thrusts(self.thrusts)
+            # The controller integrates the wrench the rotors really produce (motor telemetry).
+            ctrl.commit(p.mixer.thrusts_to_wrench(plant.measured_thrusts()), meas)
+            self.in_breach |= ctrl.breach
+        plant.apply_truth(t, inputs.exogenous[b])
+        if log_now:
+            self._log_row(state, inputs.reference[b])
+        return code
+
+    def refill(self, start: int) -> None:
+        """Sample the inputs' block that begins at step ``start``."""
+        self.inputs.fill(start)
+
+    def advance(self) -> None:
+        """The physics step (rotor wrench on the wrench route, ``mj_step``, motor states)."""
+        self.parts.plant.step()
+
+    def _track_distances(self, state: DroneState, t: float, log_now: bool) -> None:
+        diff = state.position[self._ii] - state.position[self._jj]
+        d = np.sqrt(diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2])
+        if log_now:
+            self.pair_log[self.rows] = d
+        closer = d < self.min_distance
+        if closer.any():
+            self.min_distance[closer] = d[closer]
+            self.min_distance_time[closer] = t
+
+    def _log_row(self, state: DroneState, ref: np.ndarray) -> None:
+        """One sample of the truth, the commands and the controller's telemetry."""
+        p, row, out = self.parts, self.rows, self.series_buffers
+        scene, plant = p.scene, p.plant
+        out["position"][row] = state.position
+        out["quat_wxyz"][row] = state.quat_wxyz
+        out["velocity"][row] = state.velocity
+        out["euler"][row] = state.euler
+        out["desired_position"][row] = ref[0:3] + p.spec.offsets
+        out["d_true_position"][row] = plant.force_world / scene.mass[:, None]
+        out["d_true_attitude"][row] = body_rates_to_euler_rates(
+            state.euler, plant.torque_body / scene.inertia
+        )
+        out["wrench"][row] = self.wrench
+        out["rotor_command"][row] = self.thrusts
+        out["rotor_thrust"][row] = plant.rotor_thrusts()
+        for name, value in p.controller.telemetry().items():
+            out[name][row] = value
+        self.rows += 1

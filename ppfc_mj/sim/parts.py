@@ -1,0 +1,123 @@
+"""The parts of a closed loop, made from a :class:`~ppfc_mj.build.RunSpec`, and its inputs.
+
+:func:`make_parts` composes the scene, the plant with its truth effects, the mixer (from the
+compiled model's rotor geometry and limits) and the controller. :class:`Inputs` holds what
+depends on time only, sampled in blocks of steps: the reference, the truth effects' exogenous
+part and the sensor noise. Both backends read the same blocks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ppfc_mj.build import RunSpec
+from ppfc_mj.control.base import Controller, controller_class
+from ppfc_mj.control.mixer import Mixer
+from ppfc_mj.reference import COLUMNS
+from ppfc_mj.world.effects import Truth
+from ppfc_mj.world.plant import Plant
+from ppfc_mj.world.scene import Scene, build_scene
+
+__all__ = ["LoopParts", "make_parts", "make_scene", "mixer_for", "Inputs"]
+
+
+@dataclass
+class LoopParts:
+    """Scene, plant, mixer and controller of one run, all built from ``spec``."""
+
+    spec: RunSpec
+    scene: Scene
+    plant: Plant
+    mixer: Mixer
+    controller: Controller
+
+
+def make_scene(spec: RunSpec) -> Scene:
+    """The composed MuJoCo scene: the model ``run`` steps and ``export-model`` writes."""
+    ph = spec.scenario.physics
+    return build_scene(
+        spec.platforms,
+        spec.initial,
+        timestep=ph.timestep,
+        gravity=ph.gravity,
+        floor_collisions=ph.floor_collisions,
+        rotor_route=ph.rotor_route,
+    )
+
+
+def mixer_for(scene: Scene) -> Mixer:
+    """The mixer of the compiled model's rotor positions, yaw gears and thrust limits."""
+    return Mixer(scene.rotor_xy, scene.yaw_coeff, scene.thrust_min, scene.thrust_max)
+
+
+def make_parts(spec: RunSpec) -> LoopParts:
+    scene = make_scene(spec)
+    plant = Plant(scene, Truth(spec.effects, spec.n_drones))
+    mixer = mixer_for(scene)
+    controller = controller_class(spec.controller_kind)(
+        spec.controller_context, spec.controller_params
+    )
+    return LoopParts(spec, scene, plant, mixer, controller)
+
+
+def _control_steps_per_block(n: int) -> int:
+    """Control steps of noise held at once: 256, fewer for large formations (memory)."""
+    return int(max(16, min(256, 65536 // max(n, 1))))
+
+
+class Inputs:
+    """Time-only inputs of the steps ``start .. start + block - 1``, refilled block by block.
+
+    Attributes:
+        reference: ``(block, 12)`` reference rows (``ppfc_mj.reference.COLUMNS``), one per
+            physics step.
+        exogenous: ``(block, m, 6)`` the truth effects' exogenous force and torque.
+        noise: ``(block / every_ctrl, 4, n, 3)`` sensor corruption, one per control step
+            (empty without noise).
+        start: the first physics step of the current block; ``block`` its length. A step
+            outside the current block returns ``Code.INPUTS`` and is called again after
+            :meth:`fill`.
+
+    The arrays may be given (views into a compiled backend's buffer); they are filled in place.
+    """
+
+    def __init__(
+        self,
+        spec: RunSpec,
+        truth: Truth,
+        rng: np.random.Generator,
+        reference: np.ndarray | None = None,
+        exogenous: np.ndarray | None = None,
+        noise: np.ndarray | None = None,
+    ) -> None:
+        n, timing = spec.n_drones, spec.timing
+        chunk = _control_steps_per_block(n)
+        self.block = chunk * timing.every_ctrl
+        self.spec, self.truth, self.rng = spec, truth, rng
+        self.noisy = spec.sensors.noisy
+        shapes = self.shapes(spec, truth)
+        self.reference = np.zeros(shapes["reference"]) if reference is None else reference
+        self.exogenous = np.zeros(shapes["exogenous"]) if exogenous is None else exogenous
+        self.noise = np.zeros(shapes["noise"]) if noise is None else noise
+        self.start = -self.block  # no block yet: the first step asks for one
+
+    @staticmethod
+    def shapes(spec: RunSpec, truth: Truth) -> dict[str, tuple[int, ...]]:
+        n, chunk = spec.n_drones, _control_steps_per_block(spec.n_drones)
+        block = chunk * spec.timing.every_ctrl
+        return {
+            "reference": (block, COLUMNS),
+            "exogenous": (block, truth.width, 6),
+            "noise": (chunk if spec.sensors.noisy else 0, 4, n, 3),
+        }
+
+    def fill(self, start: int) -> None:
+        """Sample the block that begins at physics step ``start``."""
+        t = (start + np.arange(self.block)) * self.spec.timing.dt
+        self.spec.reference.table(t, out=self.reference)
+        self.truth.exogenous(t, out=self.exogenous)
+        if self.noisy:
+            self.spec.sensors.draw(self.rng, self.noise)
+        self.start = start

@@ -1,0 +1,32 @@
+"""Truth effects: what the plant applies beyond the rigid body and the rotors.
+
+Each effect is one module here with a :class:`~ppfc_mj.world.effects.base.TruthEffect` subclass
+registered under a name (:func:`~ppfc_mj.world.effects.base.truth_effect`); it builds itself
+from the scenario's ``truth`` block and contributes a wrench linear in the drone's rates
+(velocity, Euler rates) and/or an exogenous part that depends on time only. Both backends apply
+the sum of all effects the same way (:class:`~ppfc_mj.world.effects.base.Truth`); a new effect
+of this form is one module plus its schema entry.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+
+from ppfc_mj.world.effects.base import Truth, TruthEffect, effect_kinds, truth_effect
+
+__all__ = ["Truth", "TruthEffect", "truth_effect", "effect_kinds", "build_effects"]
+
+for _info in pkgutil.iter_modules(__path__):  # every effect module registers itself
+    if _info.name != "base":
+        importlib.import_module(f"{__name__}.{_info.name}")
+
+
+def build_effects(truth: dict, mass, inertia) -> tuple[TruthEffect, ...]:
+    """Every registered effect that the ``truth`` mapping configures, in registry order."""
+    out = []
+    for cls in effect_kinds().values():
+        effect = cls.from_truth(truth, mass, inertia)
+        if effect is not None:
+            out.append(effect)
+    return tuple(out)

@@ -1,0 +1,112 @@
+"""The truth-effect interface and the sum of all effects that the plant applies.
+
+An effect's wrench on drone ``i`` has the form::
+
+    force_world_i  = c_f,i * X_dot_i  + f_exo,i(t)        (N, world frame)
+    torque_body_i  = c_t,i * Xi_dot_i + t_exo,i(t)        (N m, body frame)
+
+with ``c_f``, ``c_t`` ``(n, 3)`` coefficients (element-wise, per axis) and an exogenous part that
+depends on time only, sampled in blocks of steps as a table ``(T, m, 6)`` (``m = 1``: the same
+for every drone; ``m = n``: per drone). The torque is rotated to the world frame with the
+true attitude before it enters ``xfrc_applied``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from typing import TypeVar
+
+import numpy as np
+
+from ppfc_mj.lawkit import law
+
+__all__ = ["TruthEffect", "Truth", "truth_effect", "effect_kinds", "truth_wrench"]
+
+
+@law
+def truth_wrench(coefficient, rate, exogenous):
+    """One component of an effect wrench: ``c * rate + exogenous``."""
+    return coefficient * rate + exogenous
+
+
+class TruthEffect(ABC):
+    """One truth effect (see the module docstring). Subclasses override what they have."""
+
+    @classmethod
+    @abstractmethod
+    def from_truth(cls, truth: dict, mass: np.ndarray, inertia: np.ndarray) -> TruthEffect | None:
+        """The effect configured by the scenario's ``truth`` mapping, or ``None`` when off.
+
+        Args:
+            truth: the ``truth`` block as a plain mapping.
+            mass, inertia: the drones' true ``(n,)`` masses and ``(n, 3)`` inertias.
+        """
+
+    def damping(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(c_f, c_t)``, ``(n, 3)`` each, or ``None``."""
+        return None
+
+    def exogenous(self, t: np.ndarray) -> np.ndarray | None:
+        """``(T, m, 6)`` world force and body torque at the times ``t``, or ``None``."""
+        return None
+
+
+_E = TypeVar("_E", bound=type[TruthEffect])
+_REGISTRY: dict[str, type[TruthEffect]] = {}
+
+
+def truth_effect(name: str) -> Callable[[_E], _E]:
+    """Class decorator: register an effect (applied in registration order)."""
+
+    def add(cls: _E) -> _E:
+        if name in _REGISTRY:
+            raise ValueError(f"truth effect '{name}' registered twice")
+        _REGISTRY[name] = cls
+        return cls
+
+    return add
+
+
+def effect_kinds() -> dict[str, type[TruthEffect]]:
+    return dict(_REGISTRY)
+
+
+class Truth:
+    """The sum of the effects of a run, in the form both backends apply.
+
+    Attributes:
+        damping_force, damping_torque: ``(n, 3)`` summed coefficients ``c_f``, ``c_t``.
+        per_drone: whether the exogenous table has one row per drone (else one for all).
+    """
+
+    def __init__(self, effects: Sequence[TruthEffect], n: int) -> None:
+        self.effects = tuple(effects)
+        self.n = n
+        self.damping_force = np.zeros((n, 3))
+        self.damping_torque = np.zeros((n, 3))
+        for e in self.effects:
+            d = e.damping()
+            if d is not None:
+                self.damping_force = self.damping_force + d[0]
+                self.damping_torque = self.damping_torque + d[1]
+        probe = [e.exogenous(np.zeros(1)) for e in self.effects]
+        self.per_drone = any(p is not None and p.shape[1] > 1 for p in probe)
+
+    @property
+    def width(self) -> int:
+        """Rows of the exogenous table per time: ``n`` or 1."""
+        return self.n if self.per_drone else 1
+
+    def exogenous(self, t: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``(T, width, 6)``: the summed exogenous force and torque at the times ``t``."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        if out is None:
+            out = np.zeros((t.size, self.width, 6))
+        else:
+            out[...] = 0.0
+        for e in self.effects:
+            table = e.exogenous(t)
+            if table is not None:
+                out += table
+        return out
