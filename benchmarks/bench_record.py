@@ -28,10 +28,9 @@ import rerun as rr
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run from a checkout without installing
 
-from ppfc_mj.record.layout import plan_recording  # noqa: E402
-
 import ppfc_mj  # noqa: E402
 from ppfc_mj.record import write_recording  # noqa: E402
+from ppfc_mj.record.layout import plan_recording  # noqa: E402
 
 BUDGET = 0.20  # recording may add at most 20 % to the run's wall time
 LARGE = ("grid_64", "grid_256")

@@ -37,8 +37,14 @@ def event_keys(result) -> list[tuple]:
     return [(e.kind, e.time_s, e.drones, e.axis, e.detail) for e in result.events]
 
 
-def assert_same_run(ref, fast, position_tol: float, rel_tol: float = 1e-6) -> None:
-    """Same status, reason, steps, events and logged rows; positions within ``position_tol``."""
+def assert_same_run(
+    ref, fast, position_tol: float, rel_tol: float = 1e-6, every_min_time: bool = True
+) -> None:
+    """Same status, reason, steps, events and logged rows; positions within ``position_tol``.
+
+    ``every_min_time``: every pair's time of closest approach agrees exactly; else only the
+    closest pair's (in a large formation at rest many pairs keep their distance to the last
+    digits, and which step holds the minimum is then decided by rounding)."""
     assert (fast.status, fast.reason, fast.steps) == (ref.status, ref.reason, ref.steps)
     assert event_keys(fast) == event_keys(ref)
     np.testing.assert_allclose(
@@ -57,7 +63,11 @@ def assert_same_run(ref, fast, position_tol: float, rel_tol: float = 1e-6) -> No
     np.testing.assert_array_equal(fast.pairs, ref.pairs)
     np.testing.assert_allclose(fast.pair_distance, ref.pair_distance, rtol=0, atol=position_tol)
     np.testing.assert_allclose(fast.min_distance, ref.min_distance, rtol=0, atol=position_tol)
-    np.testing.assert_array_equal(fast.min_distance_time, ref.min_distance_time)
+    if every_min_time:
+        np.testing.assert_array_equal(fast.min_distance_time, ref.min_distance_time)
+    k = int(np.argmin(ref.min_distance))
+    assert int(np.argmin(fast.min_distance)) == k
+    assert fast.min_distance_time[k] == ref.min_distance_time[k]
 
 
 # --- the compiled kernel against the numpy reference -----------------------------------------
@@ -213,3 +223,15 @@ def test_sparse_coupling_solves_like_the_inverse(kind, topology):
 def test_lu_without_pivoting_rejects_a_non_m_matrix():
     with pytest.raises(ValueError, match="pivot 0"):
         lu_factors(np.array([[0.0, 1.0], [1.0, 0.0]]))
+
+
+SHIPPED = sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_both_backends_agree_on_every_shipped_scenario(name):
+    """The first 0.3 s of every shipped scenario (the start-up transient, where the errors are
+    largest): same status and events, positions within 1e-9 m."""
+    ref = run(name, "duration=0.3", "controller.backend=numpy")
+    fast = run(name, "duration=0.3")
+    assert_same_run(ref, fast, position_tol=1e-9, rel_tol=1e-8, every_min_time=ref.n_drones <= 8)

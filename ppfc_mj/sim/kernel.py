@@ -10,8 +10,8 @@ events. This module holds only the buffer layout and that order: every formula i
 
 The kernel is made per controller kind by :func:`kernel_for` (a closure over the controller's
 compiled ``compute`` and ``commit`` and the law version, see :mod:`ppfc_mj.jitkit`), compiled
-once and cached on disk; a changed law is a new cache key. Buffers: :class:`KF` / :class:`KI`
-(sim) and the controller's own (``CompiledController.pack``).
+once and cached on disk; a changed law is a new cache key. Buffers: :class:`Field` and
+:class:`IntField` (sim), and the controller's own (``CompiledController.pack``).
 """
 
 from __future__ import annotations
@@ -47,10 +47,10 @@ from ppfc_mj.world.effects.base import truth_wrench
 from ppfc_mj.world.rotors import clamp, lagged_force, rotor_sum
 from ppfc_mj.world.sensors import corrupt
 
-__all__ = ["kernel_for", "KF", "KI", "ROW", "BLOCK_START", "N_PAR"]
+__all__ = ["kernel_for", "Field", "IntField", "ROW", "BLOCK_START", "N_PAR"]
 
-KF = IntEnum(  # float fields
-    "KF",
+Field = IntEnum(  # float fields
+    "Field",
     "PAR OFFSETS DAMP_F DAMP_T REF EXO NOISE POSITION VELOCITY EULER EULER_RATE QUAT ROTATION "
     "BODY_RATE M_POSITION M_VELOCITY M_EULER M_EULER_RATE M_ROTATION X_D V_D A_D YAW_D WRENCH "
     "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
@@ -58,33 +58,41 @@ KF = IntEnum(  # float fields
     "SCRATCH",
     start=0,
 )
-KI = IntEnum(  # int fields
-    "KI",
+IntField = IntEnum(  # int fields
+    "IntField",
     "PAR ACT_ADR CTRL_LIMITED LIMITED BODY_IDS PAIR_I PAIR_J IN_BREACH NEW_BREACH LOG_COLS TEL "
     "WARN_IDS EXT",
     start=0,
 )
-_DT, _FAR = 0, 1  # KF.PAR
+_DT, _FAR = 0, 1  # Field.PAR
 _N, _STEPS, _EVERY_CTRL, _EVERY_LOG, _START, _PER_DRONE, _NOISY, _WRENCH, _ROW, _STOP = range(10)
 _BLOCK = 10
 # The four measured channels, true and measured, are consecutive fields in the sensors' order.
-assert [KF.VELOCITY - KF.POSITION, KF.EULER - KF.POSITION, KF.EULER_RATE - KF.POSITION] == [1, 2, 3]
-assert [KF.M_EULER_RATE - KF.M_POSITION, KF.M_EULER - KF.M_POSITION] == [3, 2]
-N_PAR, ROW, BLOCK_START = 11, _ROW, _START  # KI.PAR: its size; where the row and block live
+assert [
+    Field.VELOCITY - Field.POSITION,
+    Field.EULER - Field.POSITION,
+    Field.EULER_RATE - Field.POSITION,
+] == [1, 2, 3]
+assert [Field.M_EULER_RATE - Field.M_POSITION, Field.M_EULER - Field.M_POSITION] == [3, 2]
+N_PAR, ROW, BLOCK_START = 11, _ROW, _START  # IntField.PAR: its size; where the row and block live
 _LOG_ORDER = ("position", "quat_wxyz", "velocity", "euler", "desired_position", "d_true_position",
               "d_true_attitude", "wrench", "rotor_command", "rotor_thrust")  # fmt: skip
 assert tuple(PLANT_SERIES) == _LOG_ORDER, "_log_row writes the plant series in this order"
 _PAIR_COL = len(_LOG_ORDER)  # LOG_COLS[_PAIR_COL]: where the pair distances start in a row
-# Rows of KI.EXT: MuJoCo's arrays (the rotor arrays are the scene's on the wrench route).
+# Rows of IntField.EXT: MuJoCo's arrays (the rotor arrays are the scene's on the wrench route).
 _QPOS, _QVEL, _CTRL, _ACT, _FORCE, _XFRC, _WARN = range(7)
 
 
 @njit
 def _read_state(qpos, qvel, f, ix):
     """Position, quaternion, R, ZYX angles and Euler rates of every drone from qpos/qvel."""
-    pos, vel, quat = fv2(f, ix, KF.POSITION, 3), fv2(f, ix, KF.VELOCITY, 3), fv2(f, ix, KF.QUAT, 4)
-    rot, euler = fv3(f, ix, KF.ROTATION, 3, 3), fv2(f, ix, KF.EULER, 3)
-    rate, body = fv2(f, ix, KF.EULER_RATE, 3), fv2(f, ix, KF.BODY_RATE, 3)
+    pos, vel, quat = (
+        fv2(f, ix, Field.POSITION, 3),
+        fv2(f, ix, Field.VELOCITY, 3),
+        fv2(f, ix, Field.QUAT, 4),
+    )
+    rot, euler = fv3(f, ix, Field.ROTATION, 3, 3), fv2(f, ix, Field.EULER, 3)
+    rate, body = fv2(f, ix, Field.EULER_RATE, 3), fv2(f, ix, Field.BODY_RATE, 3)
     for i in range(pos.shape[0]):
         for c in range(3):
             pos[i, c], vel[i, c], body[i, c] = qpos[7 * i + c], qvel[6 * i + c], qvel[6 * i + 3 + c]
@@ -104,9 +112,13 @@ def _read_state(qpos, qvel, f, ix):
 @njit
 def _distances(f, ix, t_seen, pair_log, log_now):
     """Pair distances (logged on log steps) and each pair's minimum over every step."""
-    pos = fv2(f, ix, KF.POSITION, 3)
-    pi, pj = iv1(ix, KI.PAIR_I), iv1(ix, KI.PAIR_J)
-    min_d, min_d2, min_t = fv1(f, ix, KF.MIN_D), fv1(f, ix, KF.MIN_D2), fv1(f, ix, KF.MIN_T)
+    pos = fv2(f, ix, Field.POSITION, 3)
+    pi, pj = iv1(ix, IntField.PAIR_I), iv1(ix, IntField.PAIR_J)
+    min_d, min_d2, min_t = (
+        fv1(f, ix, Field.MIN_D),
+        fv1(f, ix, Field.MIN_D2),
+        fv1(f, ix, Field.MIN_T),
+    )
     for q in range(pi.shape[0]):
         a, b = pi[q], pj[q]
         dx, dy, dz = pos[a, 0] - pos[b, 0], pos[a, 1] - pos[b, 1], pos[a, 2] - pos[b, 2]
@@ -122,34 +134,37 @@ def _distances(f, ix, t_seen, pair_log, log_now):
 @njit
 def _diverged(f, ix, warnings):
     """Plant.divergence: an unstable-simulation warning, a non-finite or a runaway state."""
-    stride = iv2(ix, KI.EXT, 3)[_WARN, 2]
-    for w in iv1(ix, KI.WARN_IDS):
+    stride = iv2(ix, IntField.EXT, 3)[_WARN, 2]
+    for w in iv1(ix, IntField.WARN_IDS):
         if warnings[w * stride]:
             return True
-    pos, vel, far = fv2(f, ix, KF.POSITION, 3), fv2(f, ix, KF.VELOCITY, 3), 0.0
+    pos, vel, far = fv2(f, ix, Field.POSITION, 3), fv2(f, ix, Field.VELOCITY, 3), 0.0
     for i in range(pos.shape[0]):
         for c in range(3):
             if not (np.isfinite(pos[i, c]) and np.isfinite(vel[i, c])):
                 return True
             far = max(far, abs(pos[i, c]))
-    return far > fv1(f, ix, KF.PAR)[_FAR]
+    return far > fv1(f, ix, Field.PAR)[_FAR]
 
 
 @njit
 def _desired_and_measured(f, ix, b, chunk, noisy):
     """Desired states from reference row ``b``; the measurement (noise row ``chunk``)."""
-    ref, off = fv2(f, ix, KF.REF, 12), fv2(f, ix, KF.OFFSETS, 3)
-    x_d, v_d, a_d = fv2(f, ix, KF.X_D, 3), fv2(f, ix, KF.V_D, 3), fv2(f, ix, KF.A_D, 3)
-    yaw_d, noise = fv2(f, ix, KF.YAW_D, 3), fv2(f, ix, KF.NOISE, 3)  # [chunk][channel][i], c
-    rot, m_rot = fv3(f, ix, KF.ROTATION, 3, 3), fv3(f, ix, KF.M_ROTATION, 3, 3)
+    ref, off = fv2(f, ix, Field.REF, 12), fv2(f, ix, Field.OFFSETS, 3)
+    x_d, v_d, a_d = fv2(f, ix, Field.X_D, 3), fv2(f, ix, Field.V_D, 3), fv2(f, ix, Field.A_D, 3)
+    yaw_d, noise = fv2(f, ix, Field.YAW_D, 3), fv2(f, ix, Field.NOISE, 3)  # [chunk][channel][i], c
+    rot, m_rot = fv3(f, ix, Field.ROTATION, 3, 3), fv3(f, ix, Field.M_ROTATION, 3, 3)
     n = x_d.shape[0]
     for channel in range(4):  # position, velocity, Euler angles, Euler rates
-        true, meas = fv2(f, ix, KF.POSITION + channel, 3), fv2(f, ix, KF.M_POSITION + channel, 3)
+        true, meas = (
+            fv2(f, ix, Field.POSITION + channel, 3),
+            fv2(f, ix, Field.M_POSITION + channel, 3),
+        )
         for i in range(n):
             for c in range(3):
                 row = (4 * chunk + channel) * n + i
                 meas[i, c] = corrupt(true[i, c], noise[row, c]) if noisy else true[i, c]
-    e = fv2(f, ix, KF.M_EULER, 3)
+    e = fv2(f, ix, Field.M_EULER, 3)
     for i in range(n):
         for c in range(3):
             x_d[i, c], v_d[i, c], a_d[i, c] = ref[b, c] + off[i, c], ref[b, 3 + c], ref[b, 6 + c]
@@ -165,9 +180,9 @@ def _desired_and_measured(f, ix, b, chunk, noisy):
 @njit
 def _mix_and_command(f, ix, ctrl):
     """Mixer (ideal or saturated) -> rotor commands; False if a thrust is not finite."""
-    w, out = fv2(f, ix, KF.WRENCH, 4), fv2(f, ix, KF.THRUSTS, 4)
-    inv, limited = fv3(f, ix, KF.INV, 4, 4), iv1(ix, KI.LIMITED)
-    lo, hi = fv1(f, ix, KF.THRUST_MIN), fv1(f, ix, KF.THRUST_MAX)
+    w, out = fv2(f, ix, Field.WRENCH, 4), fv2(f, ix, Field.THRUSTS, 4)
+    inv, limited = fv3(f, ix, Field.INV, 4, 4), iv1(ix, IntField.LIMITED)
+    lo, hi = fv1(f, ix, Field.THRUST_MIN), fv1(f, ix, Field.THRUST_MAX)
     for i in range(w.shape[0]):
         if limited[i]:
             out[i, 0], out[i, 1], out[i, 2], out[i, 3] = saturated_thrusts(
@@ -189,9 +204,13 @@ def _mix_and_command(f, ix, ctrl):
 @njit
 def _applied_wrench(f, ix, ctrl, act):
     """Plant.measured_thrusts -> Mixer.thrusts_to_wrench: the wrench the rotors produce."""
-    applied, alloc = fv2(f, ix, KF.APPLIED, 4), fv3(f, ix, KF.ALLOC, 4, 4)
-    lo, hi, act_adr = fv1(f, ix, KF.THRUST_MIN), fv1(f, ix, KF.THRUST_MAX), iv2(ix, KI.ACT_ADR, 4)
-    m = fv1(f, ix, KF.SCRATCH)
+    applied, alloc = fv2(f, ix, Field.APPLIED, 4), fv3(f, ix, Field.ALLOC, 4, 4)
+    lo, hi, act_adr = (
+        fv1(f, ix, Field.THRUST_MIN),
+        fv1(f, ix, Field.THRUST_MAX),
+        iv2(ix, IntField.ACT_ADR, 4),
+    )
+    m = fv1(f, ix, Field.SCRATCH)
     for i in range(applied.shape[0]):
         for r in range(4):
             a = act_adr[i, r]
@@ -204,11 +223,11 @@ def _applied_wrench(f, ix, ctrl, act):
 @njit
 def _truth(f, ix, b, per_drone):
     """Plant.apply_truth: effect forces and body torques; the torques in the world frame."""
-    exo, rot = fv3(f, ix, KF.EXO, per_drone, 6), fv3(f, ix, KF.ROTATION, 3, 3)
-    vel, rate = fv2(f, ix, KF.VELOCITY, 3), fv2(f, ix, KF.EULER_RATE, 3)
-    cf, ct = fv2(f, ix, KF.DAMP_F, 3), fv2(f, ix, KF.DAMP_T, 3)
-    fw, tb = fv2(f, ix, KF.FORCE_WORLD, 3), fv2(f, ix, KF.TORQUE_BODY, 3)
-    tw = fv2(f, ix, KF.TORQUE_WORLD, 3)
+    exo, rot = fv3(f, ix, Field.EXO, per_drone, 6), fv3(f, ix, Field.ROTATION, 3, 3)
+    vel, rate = fv2(f, ix, Field.VELOCITY, 3), fv2(f, ix, Field.EULER_RATE, 3)
+    cf, ct = fv2(f, ix, Field.DAMP_F, 3), fv2(f, ix, Field.DAMP_T, 3)
+    fw, tb = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_BODY, 3)
+    tw = fv2(f, ix, Field.TORQUE_WORLD, 3)
     m = exo.shape[1]
     for i in range(vel.shape[0]):
         e = i if m > 1 else 0
@@ -229,13 +248,17 @@ def _put(out, col, a):
 @njit
 def _log_row(f, ix, cf, ci, b, out, rotor_force):
     """The truth, the commands and the controller's telemetry into one log row."""
-    cols, tel = iv1(ix, KI.LOG_COLS), iv2(ix, KI.TEL, 2)
-    ref, off = fv2(f, ix, KF.REF, 12), fv2(f, ix, KF.OFFSETS, 3)
-    euler, mass, inertia = fv2(f, ix, KF.EULER, 3), fv1(f, ix, KF.MASS), fv2(f, ix, KF.INERTIA, 3)
-    fw, tb = fv2(f, ix, KF.FORCE_WORLD, 3), fv2(f, ix, KF.TORQUE_BODY, 3)
-    _put(out, cols[0], fv2(f, ix, KF.POSITION, 3))
-    _put(out, cols[1], fv2(f, ix, KF.QUAT, 4))
-    _put(out, cols[2], fv2(f, ix, KF.VELOCITY, 3))
+    cols, tel = iv1(ix, IntField.LOG_COLS), iv2(ix, IntField.TEL, 2)
+    ref, off = fv2(f, ix, Field.REF, 12), fv2(f, ix, Field.OFFSETS, 3)
+    euler, mass, inertia = (
+        fv2(f, ix, Field.EULER, 3),
+        fv1(f, ix, Field.MASS),
+        fv2(f, ix, Field.INERTIA, 3),
+    )
+    fw, tb = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_BODY, 3)
+    _put(out, cols[0], fv2(f, ix, Field.POSITION, 3))
+    _put(out, cols[1], fv2(f, ix, Field.QUAT, 4))
+    _put(out, cols[2], fv2(f, ix, Field.VELOCITY, 3))
     _put(out, cols[3], euler)
     for i in range(mass.shape[0]):
         for c in range(3):
@@ -245,8 +268,8 @@ def _log_row(f, ix, cf, ci, b, out, rotor_force):
          out[cols[6] + 3 * i + 2]) = body_to_euler_rates(
             euler[i, 0], euler[i, 1], tb[i, 0] / inertia[i, 0], tb[i, 1] / inertia[i, 1],
             tb[i, 2] / inertia[i, 2])  # fmt: skip
-    _put(out, cols[7], fv2(f, ix, KF.WRENCH, 4))
-    _put(out, cols[8], fv2(f, ix, KF.THRUSTS, 4))
+    _put(out, cols[7], fv2(f, ix, Field.WRENCH, 4))
+    _put(out, cols[8], fv2(f, ix, Field.THRUSTS, 4))
     for q in range(rotor_force.shape[0]):
         out[cols[9] + q] = rotor_force[q]
     for k in range(tel.shape[0]):  # the controller's telemetry fields, as they are
@@ -259,13 +282,13 @@ def _log_row(f, ix, cf, ci, b, out, rotor_force):
 def _rotors(f, ix, ctrl, act, xfrc):
     """Wrench route: the rotor forces of the coming step (exact motor filter) at the rotor
     sites, added to the truth wrench in xfrc_applied."""
-    nxt, uw = fv2(f, ix, KF.ROTOR_NEXT, 4), fv3(f, ix, KF.ROTOR_WRENCH, 4, 6)
-    act_adr, lim = iv2(ix, KI.ACT_ADR, 4), iv2(ix, KI.CTRL_LIMITED, 4)
-    lo, hi = fv2(f, ix, KF.CTRL_LO, 4), fv2(f, ix, KF.CTRL_HI, 4)
-    tau, gain = fv2(f, ix, KF.LAG_TAU, 4), fv2(f, ix, KF.LAG_GAIN, 4)
-    rot, ids = fv3(f, ix, KF.ROTATION, 3, 3), iv1(ix, KI.BODY_IDS)
-    fw, tw = fv2(f, ix, KF.FORCE_WORLD, 3), fv2(f, ix, KF.TORQUE_WORLD, 3)
-    body = fv1(f, ix, KF.SCRATCH)
+    nxt, uw = fv2(f, ix, Field.ROTOR_NEXT, 4), fv3(f, ix, Field.ROTOR_WRENCH, 4, 6)
+    act_adr, lim = iv2(ix, IntField.ACT_ADR, 4), iv2(ix, IntField.CTRL_LIMITED, 4)
+    lo, hi = fv2(f, ix, Field.CTRL_LO, 4), fv2(f, ix, Field.CTRL_HI, 4)
+    tau, gain = fv2(f, ix, Field.LAG_TAU, 4), fv2(f, ix, Field.LAG_GAIN, 4)
+    rot, ids = fv3(f, ix, Field.ROTATION, 3, 3), iv1(ix, IntField.BODY_IDS)
+    fw, tw = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3)
+    body = fv1(f, ix, Field.SCRATCH)
     for i in range(nxt.shape[0]):
         for r in range(4):
             u = ctrl[4 * i + r]
@@ -290,16 +313,16 @@ def _make(compute, commit, breach_field: int):
             version, to compile or load the kernel without touching anything)."""
             if k < 0:
                 return law_version
-            par, qp = fv1(f, ix, KF.PAR), iv1(ix, KI.PAR)
+            par, qp = fv1(f, ix, Field.PAR), iv1(ix, IntField.PAR)
             b = k - qp[_START]
             if b < 0 or b >= qp[_BLOCK]:
                 return Code.INPUTS
-            ext = iv2(ix, KI.EXT, 3)
+            ext = iv2(ix, IntField.EXT, 3)
             qpos, qvel, ctrl = ext_f64(ext, _QPOS), ext_f64(ext, _QVEL), ext_f64(ext, _CTRL)
             act, rotor_force = ext_f64(ext, _ACT), ext_f64(ext, _FORCE)
             xfrc, warnings = ext_f64(ext, _XFRC).reshape((-1, 6)), ext_i32(ext, _WARN)
             n, t, wrench_route = qp[_N], k * par[_DT], qp[_WRENCH] != 0
-            nxt, act_adr = fv2(f, ix, KF.ROTOR_NEXT, 4), iv2(ix, KI.ACT_ADR, 4)
+            nxt, act_adr = fv2(f, ix, Field.ROTOR_NEXT, 4), iv2(ix, IntField.ACT_ADR, 4)
             if k > 0 and wrench_route:  # the rotors' state after the mj_step of step k - 1
                 for i in range(n):
                     for r in range(4):
@@ -309,30 +332,30 @@ def _make(compute, commit, breach_field: int):
             _read_state(qpos, qvel, f, ix)
             row, log_now = qp[_ROW], k % qp[_EVERY_LOG] == 0
             t_seen = 0.0 if k == 0 else (k - 1) * par[_DT] + par[_DT]
-            _distances(f, ix, t_seen, log[row, iv1(ix, KI.LOG_COLS)[_PAIR_COL] :], log_now)
+            _distances(f, ix, t_seen, log[row, iv1(ix, IntField.LOG_COLS)[_PAIR_COL] :], log_now)
             if k > 0 and _diverged(f, ix, warnings):
                 return Code.DIVERGED
             code = 0
             if k % qp[_EVERY_CTRL] == 0 and k < qp[_STEPS]:
                 _desired_and_measured(f, ix, b, b // qp[_EVERY_CTRL], qp[_NOISY] != 0)
-                rot = fv3(f, ix, KF.M_ROTATION, 3, 3)
+                rot = fv3(f, ix, Field.M_ROTATION, 3, 3)
                 compute(
                     t,
-                    fv2(f, ix, KF.X_D, 3),
-                    fv2(f, ix, KF.V_D, 3),
-                    fv2(f, ix, KF.A_D, 3),
-                    fv2(f, ix, KF.YAW_D, 3),
-                    fv2(f, ix, KF.M_POSITION, 3),
-                    fv2(f, ix, KF.M_VELOCITY, 3),
-                    fv2(f, ix, KF.M_EULER, 3),
-                    fv2(f, ix, KF.M_EULER_RATE, 3),
+                    fv2(f, ix, Field.X_D, 3),
+                    fv2(f, ix, Field.V_D, 3),
+                    fv2(f, ix, Field.A_D, 3),
+                    fv2(f, ix, Field.YAW_D, 3),
+                    fv2(f, ix, Field.M_POSITION, 3),
+                    fv2(f, ix, Field.M_VELOCITY, 3),
+                    fv2(f, ix, Field.M_EULER, 3),
+                    fv2(f, ix, Field.M_EULER_RATE, 3),
                     rot,
-                    fv2(f, ix, KF.WRENCH, 4),
+                    fv2(f, ix, Field.WRENCH, 4),
                     cf,
                     ci,
                 )
-                breach, seen = iv2(ci, breach_field, 3), iv2(ix, KI.IN_BREACH, 3)
-                new = iv2(ix, KI.NEW_BREACH, 3)
+                breach, seen = iv2(ci, breach_field, 3), iv2(ix, IntField.IN_BREACH, 3)
+                new = iv2(ix, IntField.NEW_BREACH, 3)
                 for i in range(n):
                     for c in range(3):
                         new[i, c] = 1 if breach[i, c] and not seen[i, c] else 0
@@ -341,7 +364,7 @@ def _make(compute, commit, breach_field: int):
                 if not _mix_and_command(f, ix, ctrl):
                     return code | Code.BAD_THRUST
                 _applied_wrench(f, ix, ctrl, act)
-                commit(fv2(f, ix, KF.APPLIED, 4), rot, cf, ci)
+                commit(fv2(f, ix, Field.APPLIED, 4), rot, cf, ci)
                 for i in range(n):
                     for c in range(3):
                         seen[i, c] |= breach[i, c]
@@ -350,8 +373,8 @@ def _make(compute, commit, breach_field: int):
                 _log_row(f, ix, cf, ci, b, log[row], rotor_force)
                 qp[_ROW] = row + 1
             if not wrench_route or k == qp[_STEPS] or code & Code.STOP:
-                fw, tw, ids = fv2(f, ix, KF.FORCE_WORLD, 3), fv2(f, ix, KF.TORQUE_WORLD, 3), \
-                    iv1(ix, KI.BODY_IDS)  # fmt: skip
+                fw, tw, ids = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3), \
+                    iv1(ix, IntField.BODY_IDS)  # fmt: skip
                 for i in range(n):
                     for c in range(3):
                         xfrc[ids[i], c], xfrc[ids[i], 3 + c] = fw[i, c], tw[i, c]

@@ -6,8 +6,8 @@ functions; only the coupling products differ in algorithm (sparse CSR and LU her
 and ``H^-1`` there; :mod:`ppfc_mj.control.laws.coupling`). Its buffers (:func:`pack`) are filled
 from a numpy controller, so both backends start from the same objects.
 
-Buffer fields: :class:`PF` (float) and :class:`PI` (int); scalars in ``PF.PAR`` (:class:`PS`)
-and ``PI.PAR`` (:class:`PQ`).
+Buffer fields: :class:`Field` (float) and :class:`IntField` (int); scalars in ``Field.PAR``
+(:class:`Param`) and ``IntField.PAR`` (:class:`IntParam`).
 """
 
 from __future__ import annotations
@@ -39,11 +39,11 @@ from ppfc_mj.control.laws.position import (
 from ppfc_mj.jitkit import Layout, fv1, fv2, fv3, iv1, iv2
 from ppfc_mj.lawkit import compiled_part
 
-__all__ = ["PF", "PI", "PS", "PQ", "pack", "compute", "commit", "COMPILED"]
+__all__ = ["Field", "IntField", "Param", "IntParam", "pack", "compute", "commit", "COMPILED"]
 
 
-class PS(IntEnum):
-    """Scalars in ``PF.PAR``."""
+class Param(IntEnum):
+    """Scalars in ``Field.PAR``."""
 
     DT, GRAVITY, IOTA_MAX = 0, 1, 2
     BETA_POS, BETA_ATT, WIDTH_POS, WIDTH_ATT = 3, 4, 5, 6
@@ -51,13 +51,13 @@ class PS(IntEnum):
     FILT_WN, FILT_ZETA = 12, 13
 
 
-class PQ(IntEnum):
-    """Scalars in ``PI.PAR``."""
+class IntParam(IntEnum):
+    """Scalars in ``IntField.PAR``."""
 
     N, J, OBS_ON, NET_ON, NORM, DISTRIBUTED, LITERAL, STARTED = 0, 1, 2, 3, 4, 5, 6, 7
 
 
-class PF(IntEnum):
+class Field(IntEnum):
     """Float fields."""
 
     PAR = 0
@@ -71,7 +71,7 @@ class PF(IntEnum):
     FILT_VALUE, FILT_RATE, FILT_ACCEL, EULER_DESIRED, S_POS, S_ATT, F2 = range(41, 48)
 
 
-class PI(IntEnum):
+class IntField(IntEnum):
     """Int fields."""
 
     PAR = 0
@@ -86,54 +86,91 @@ def pack(ctrl) -> Layout:
     h = ctrl.topology.coupling
     lower, upper = lu_factors(h)
     diag = np.diag(h)
-    sparse = {"h": csr(h), "off": csr(h - np.diag(diag)), "l": csr(lower),
-              "u": csr(np.triu(upper, 1))}  # fmt: skip
+    sparse = {
+        "h": csr(h),
+        "off": csr(h - np.diag(diag)),
+        "l": csr(lower),
+        "u": csr(np.triu(upper, 1)),
+    }
     nnz = {k: len(v[1]) for k, v in sparse.items()}
     n3 = (n, 3)
-    floats = {field: n3 for field in PF}
-    floats.update({
-        PF.PAR: (len(PS),), PF.MASS: (n,), PF.CENTRES_POS: (j,), PF.CENTRES_ATT: (j,),
-        PF.H_VAL: (nnz["h"],), PF.OFF_VAL: (nnz["off"],), PF.L_VAL: (nnz["l"],),
-        PF.U_VAL: (nnz["u"],), PF.DIAG: (n,), PF.W_POS: (n, j, 3), PF.W_ATT: (n, j, 3),
-        PF.PHI_POS: (n, j), PF.PHI_ATT: (n, j), PF.FILT_VALUE: (n, 2), PF.FILT_RATE: (n, 2),
-        PF.FILT_ACCEL: (n, 2),
-    })  # fmt: skip
+    floats = {field: n3 for field in Field}
+    floats.update(
+        {
+            Field.PAR: (len(Param),),
+            Field.MASS: (n,),
+            Field.CENTRES_POS: (j,),
+            Field.CENTRES_ATT: (j,),
+            Field.H_VAL: (nnz["h"],),
+            Field.OFF_VAL: (nnz["off"],),
+            Field.L_VAL: (nnz["l"],),
+            Field.U_VAL: (nnz["u"],),
+            Field.DIAG: (n,),
+            Field.W_POS: (n, j, 3),
+            Field.W_ATT: (n, j, 3),
+            Field.PHI_POS: (n, j),
+            Field.PHI_ATT: (n, j),
+            Field.FILT_VALUE: (n, 2),
+            Field.FILT_RATE: (n, 2),
+            Field.FILT_ACCEL: (n, 2),
+        }
+    )
     ints = {
-        PI.PAR: (len(PQ),), PI.BREACH: n3,
-        PI.H_PTR: (n + 1,), PI.H_IDX: (nnz["h"],), PI.OFF_PTR: (n + 1,), PI.OFF_IDX: (nnz["off"],),
-        PI.L_PTR: (n + 1,), PI.L_IDX: (nnz["l"],), PI.U_PTR: (n + 1,), PI.U_IDX: (nnz["u"],),
-    }  # fmt: skip
+        IntField.PAR: (len(IntParam),),
+        IntField.BREACH: n3,
+        IntField.H_PTR: (n + 1,),
+        IntField.H_IDX: (nnz["h"],),
+        IntField.OFF_PTR: (n + 1,),
+        IntField.OFF_IDX: (nnz["off"],),
+        IntField.L_PTR: (n + 1,),
+        IntField.L_IDX: (nnz["l"],),
+        IntField.U_PTR: (n + 1,),
+        IntField.U_IDX: (nnz["u"],),
+    }
     b = Layout(floats, ints)
-    par, qp = b.fv(PF.PAR), b.iv(PI.PAR)
-    par[PS.DT], par[PS.GRAVITY], par[PS.IOTA_MAX] = ctrl.dt, ctrl.gravity, g.breach_clamp
-    par[PS.BETA_POS], par[PS.BETA_ATT] = g.beta_position, g.beta_attitude
-    par[PS.WIDTH_POS], par[PS.WIDTH_ATT] = g.width_position, g.width_attitude
-    par[PS.NET_SCALE], par[PS.NET_GAMMA], par[PS.NET_LEAK] = net.scale, net.gamma, net.leakage
-    par[PS.NET_WIDTH_POS] = ctrl.net_position.width
-    par[PS.NET_WIDTH_ATT] = ctrl.net_attitude.width
-    par[PS.FILT_WN], par[PS.FILT_ZETA] = g.filter_frequency, g.filter_damping
-    qp[PQ.N], qp[PQ.J] = n, j
-    qp[PQ.OBS_ON], qp[PQ.NET_ON] = g.observer_enabled, net.enabled
-    qp[PQ.NORM] = g.thrust_mode == "norm"
-    qp[PQ.DISTRIBUTED] = g.coupling == "distributed"
-    qp[PQ.LITERAL] = g.position_law == "literal"
-    for field, value in ((PF.KP1, ctrl.kp1), (PF.KP2, ctrl.kp2), (PF.KA1, ctrl.ka1),
-                         (PF.KA2, ctrl.ka2), (PF.RHO0, ctrl.funnel.rho0),
-                         (PF.RHO_INF, ctrl.funnel.rho_inf), (PF.DECAY, ctrl.funnel.decay),
-                         (PF.MASS, ctrl.mass), (PF.INERTIA, ctrl.inertia),
-                         (PF.OBS_GAIN_POS, g.observer_gain_position),
-                         (PF.OBS_GAIN_ATT, g.observer_gain_attitude),
-                         (PF.CENTRES_POS, ctrl.net_position.centres),
-                         (PF.CENTRES_ATT, ctrl.net_attitude.centres)):  # fmt: skip
+    par, qp = b.fv(Field.PAR), b.iv(IntField.PAR)
+    par[Param.DT], par[Param.GRAVITY], par[Param.IOTA_MAX] = ctrl.dt, ctrl.gravity, g.breach_clamp
+    par[Param.BETA_POS], par[Param.BETA_ATT] = g.beta_position, g.beta_attitude
+    par[Param.WIDTH_POS], par[Param.WIDTH_ATT] = g.width_position, g.width_attitude
+    par[Param.NET_SCALE], par[Param.NET_GAMMA], par[Param.NET_LEAK] = (
+        net.scale,
+        net.gamma,
+        net.leakage,
+    )
+    par[Param.NET_WIDTH_POS] = ctrl.net_position.width
+    par[Param.NET_WIDTH_ATT] = ctrl.net_attitude.width
+    par[Param.FILT_WN], par[Param.FILT_ZETA] = g.filter_frequency, g.filter_damping
+    qp[IntParam.N], qp[IntParam.J] = n, j
+    qp[IntParam.OBS_ON], qp[IntParam.NET_ON] = g.observer_enabled, net.enabled
+    qp[IntParam.NORM] = g.thrust_mode == "norm"
+    qp[IntParam.DISTRIBUTED] = g.coupling == "distributed"
+    qp[IntParam.LITERAL] = g.position_law == "literal"
+    for field, value in (
+        (Field.KP1, ctrl.kp1),
+        (Field.KP2, ctrl.kp2),
+        (Field.KA1, ctrl.ka1),
+        (Field.KA2, ctrl.ka2),
+        (Field.RHO0, ctrl.funnel.rho0),
+        (Field.RHO_INF, ctrl.funnel.rho_inf),
+        (Field.DECAY, ctrl.funnel.decay),
+        (Field.MASS, ctrl.mass),
+        (Field.INERTIA, ctrl.inertia),
+        (Field.OBS_GAIN_POS, g.observer_gain_position),
+        (Field.OBS_GAIN_ATT, g.observer_gain_attitude),
+        (Field.CENTRES_POS, ctrl.net_position.centres),
+        (Field.CENTRES_ATT, ctrl.net_attitude.centres),
+    ):
         b.fv(field)[...] = value
-    for name, fields in (("h", (PI.H_PTR, PI.H_IDX, PF.H_VAL)),
-                         ("off", (PI.OFF_PTR, PI.OFF_IDX, PF.OFF_VAL)),
-                         ("l", (PI.L_PTR, PI.L_IDX, PF.L_VAL)),
-                         ("u", (PI.U_PTR, PI.U_IDX, PF.U_VAL))):  # fmt: skip
+    for name, fields in (
+        ("h", (IntField.H_PTR, IntField.H_IDX, Field.H_VAL)),
+        ("off", (IntField.OFF_PTR, IntField.OFF_IDX, Field.OFF_VAL)),
+        ("l", (IntField.L_PTR, IntField.L_IDX, Field.L_VAL)),
+        ("u", (IntField.U_PTR, IntField.U_IDX, Field.U_VAL)),
+    ):
         ptr, idx, val = sparse[name]
         b.iv(fields[0])[:], b.iv(fields[1])[:], b.fv(fields[2])[:] = ptr, idx, val
     # DIAG: h_ii for the distributed variant, U_ii for the LU solve.
-    b.fv(PF.DIAG)[:] = diag if g.coupling == "distributed" else np.diag(upper)
+    b.fv(Field.DIAG)[:] = diag if g.coupling == "distributed" else np.diag(upper)
     return b
 
 
@@ -141,26 +178,26 @@ def pack(ctrl) -> Layout:
 def _position_law(t, x_d, v_d, pos, vel, cf, ci):
     """E = H X_tilde, funnel, error transform, S and the E_ddot demand; returns nothing, sets
     the breach flags, then X_tilde_ddot = H^-1 E_ddot (+ the literal law's direct part)."""
-    par, qp = fv1(cf, ci, PF.PAR), iv1(ci, PI.PAR)
-    n = qp[PQ.N]
-    x_tilde, x_tilde_dot = fv2(cf, ci, PF.X_TILDE, 3), fv2(cf, ci, PF.X_TILDE_DOT, 3)
-    err, err_dot = fv2(cf, ci, PF.FORMATION_ERROR, 3), fv2(cf, ci, PF.ERR_DOT, 3)
+    par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
+    n = qp[IntParam.N]
+    x_tilde, x_tilde_dot = fv2(cf, ci, Field.X_TILDE, 3), fv2(cf, ci, Field.X_TILDE_DOT, 3)
+    err, err_dot = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.ERR_DOT, 3)
     for i in range(n):
         for k in range(3):
             x_tilde[i, k] = pos[i, k] - x_d[i, k]
             x_tilde_dot[i, k] = vel[i, k] - v_d[i, k]
-    h_ptr, h_idx, h_val = iv1(ci, PI.H_PTR), iv1(ci, PI.H_IDX), fv1(cf, ci, PF.H_VAL)
+    h_ptr, h_idx, h_val = iv1(ci, IntField.H_PTR), iv1(ci, IntField.H_IDX), fv1(cf, ci, Field.H_VAL)
     csr_matvec3(h_ptr, h_idx, h_val, x_tilde, err)
     csr_matvec3(h_ptr, h_idx, h_val, x_tilde_dot, err_dot)
-    kp1, kp2 = fv2(cf, ci, PF.KP1, 3), fv2(cf, ci, PF.KP2, 3)
-    rho0, rho_inf = fv2(cf, ci, PF.RHO0, 3), fv2(cf, ci, PF.RHO_INF, 3)
-    decay = fv2(cf, ci, PF.DECAY, 3)
-    rho_t, iota_t = fv2(cf, ci, PF.FUNNEL, 3), fv2(cf, ci, PF.IOTA, 3)
-    eps_t, s_t = fv2(cf, ci, PF.EPS, 3), fv2(cf, ci, PF.SLIDING, 3)
-    e_ddot, direct = fv2(cf, ci, PF.E_DDOT, 3), fv2(cf, ci, PF.DIRECT, 3)
-    s_pos, breach = fv2(cf, ci, PF.S_POS, 3), iv2(ci, PI.BREACH, 3)
-    beta, width, iota_max = par[PS.BETA_POS], par[PS.WIDTH_POS], par[PS.IOTA_MAX]
-    literal = qp[PQ.LITERAL] != 0
+    kp1, kp2 = fv2(cf, ci, Field.KP1, 3), fv2(cf, ci, Field.KP2, 3)
+    rho0, rho_inf = fv2(cf, ci, Field.RHO0, 3), fv2(cf, ci, Field.RHO_INF, 3)
+    decay = fv2(cf, ci, Field.DECAY, 3)
+    rho_t, iota_t = fv2(cf, ci, Field.FUNNEL, 3), fv2(cf, ci, Field.IOTA, 3)
+    eps_t, s_t = fv2(cf, ci, Field.EPS, 3), fv2(cf, ci, Field.SLIDING, 3)
+    e_ddot, direct = fv2(cf, ci, Field.E_DDOT, 3), fv2(cf, ci, Field.DIRECT, 3)
+    s_pos, breach = fv2(cf, ci, Field.S_POS, 3), iv2(ci, IntField.BREACH, 3)
+    beta, width, iota_max = par[Param.BETA_POS], par[Param.WIDTH_POS], par[Param.IOTA_MAX]
+    literal = qp[IntParam.LITERAL] != 0
     for k in range(3):
         last0 = last_inf = last_decay = np.nan  # drones with equal funnels share its values
         rho = rho_dot = eta = eta_dot = 0.0
@@ -185,30 +222,44 @@ def _position_law(t, x_d, v_d, pos, vel, cf, ci):
                     s, eps_dot, r, mu, kp1[i, k], kp2[i, k], beta, width
                 )
                 direct[i, k] = 0.0
-    coupled, y = fv2(cf, ci, PF.COUPLED, 3), fv2(cf, ci, PF.Y, 3)
-    diag = fv1(cf, ci, PF.DIAG)
-    if qp[PQ.DISTRIBUTED]:  # each drone divides by h_ii and uses its neighbours' last values
-        csr_matvec3(iv1(ci, PI.OFF_PTR), iv1(ci, PI.OFF_IDX),
-                    fv1(cf, ci, PF.OFF_VAL), coupled, y)  # fmt: skip
+    coupled, y = fv2(cf, ci, Field.COUPLED, 3), fv2(cf, ci, Field.Y, 3)
+    diag = fv1(cf, ci, Field.DIAG)
+    if qp[IntParam.DISTRIBUTED]:  # each drone divides by h_ii and uses its neighbours' last values
+        csr_matvec3(iv1(ci, IntField.OFF_PTR), iv1(ci, IntField.OFF_IDX),
+                    fv1(cf, ci, Field.OFF_VAL), coupled, y)  # fmt: skip
         for i in range(n):
             for k in range(3):
                 coupled[i, k] = (e_ddot[i, k] - y[i, k]) / diag[i]
     else:
-        lu_solve3(iv1(ci, PI.L_PTR), iv1(ci, PI.L_IDX), fv1(cf, ci, PF.L_VAL),
-                  iv1(ci, PI.U_PTR), iv1(ci, PI.U_IDX), fv1(cf, ci, PF.U_VAL),
+        lu_solve3(iv1(ci, IntField.L_PTR), iv1(ci, IntField.L_IDX), fv1(cf, ci, Field.L_VAL),
+                  iv1(ci, IntField.U_PTR), iv1(ci, IntField.U_IDX), fv1(cf, ci, Field.U_VAL),
                   diag, e_ddot, y, coupled)  # fmt: skip
 
 
 @compiled_part
 def _networks_and_observers(vel, rate, cf, ci):
     """Network outputs ``W^T Phi / L`` and observer estimates (both start on the first call)."""
-    par, qp = fv1(cf, ci, PF.PAR), iv1(ci, PI.PAR)
-    n, nodes = qp[PQ.N], qp[PQ.J]
-    if qp[PQ.NET_ON]:
-        scale = par[PS.NET_SCALE]
+    par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
+    n, nodes = qp[IntParam.N], qp[IntParam.J]
+    if qp[IntParam.NET_ON]:
+        scale = par[Param.NET_SCALE]
         for z, field_c, width, field_phi, field_w, field_out in (
-            (vel, PF.CENTRES_POS, par[PS.NET_WIDTH_POS], PF.PHI_POS, PF.W_POS, PF.NN_POS),
-            (rate, PF.CENTRES_ATT, par[PS.NET_WIDTH_ATT], PF.PHI_ATT, PF.W_ATT, PF.NN_ATT),
+            (
+                vel,
+                Field.CENTRES_POS,
+                par[Param.NET_WIDTH_POS],
+                Field.PHI_POS,
+                Field.W_POS,
+                Field.NN_POS,
+            ),
+            (
+                rate,
+                Field.CENTRES_ATT,
+                par[Param.NET_WIDTH_ATT],
+                Field.PHI_ATT,
+                Field.W_ATT,
+                Field.NN_ATT,
+            ),
         ):
             centres, phi = fv1(cf, ci, field_c), fv2(cf, ci, field_phi, nodes)
             w, out = fv3(cf, ci, field_w, nodes, 3), fv2(cf, ci, field_out, 3)
@@ -220,13 +271,13 @@ def _networks_and_observers(vel, rate, cf, ci):
                     for j in range(1, nodes):
                         acc += phi[i, j] * w[i, j, k]
                     out[i, k] = acc / scale
-    xi_x, d_x = fv2(cf, ci, PF.XI_POS, 3), fv2(cf, ci, PF.DHAT_POS, 3)
-    xi_a, d_a = fv2(cf, ci, PF.XI_ATT, 3), fv2(cf, ci, PF.DHAT_ATT, 3)
-    if qp[PQ.STARTED] == 0:  # xi(0) = q_dot(0)
+    xi_x, d_x = fv2(cf, ci, Field.XI_POS, 3), fv2(cf, ci, Field.DHAT_POS, 3)
+    xi_a, d_a = fv2(cf, ci, Field.XI_ATT, 3), fv2(cf, ci, Field.DHAT_ATT, 3)
+    if qp[IntParam.STARTED] == 0:  # xi(0) = q_dot(0)
         xi_x[:, :] = vel
         xi_a[:, :] = rate
-    if qp[PQ.OBS_ON]:
-        gx, ga = fv2(cf, ci, PF.OBS_GAIN_POS, 3), fv2(cf, ci, PF.OBS_GAIN_ATT, 3)
+    if qp[IntParam.OBS_ON]:
+        gx, ga = fv2(cf, ci, Field.OBS_GAIN_POS, 3), fv2(cf, ci, Field.OBS_GAIN_ATT, 3)
         for i in range(n):
             for k in range(3):
                 d_x[i, k] = observer_estimate(gx[i, k], vel[i, k], xi_x[i, k])
@@ -236,22 +287,22 @@ def _networks_and_observers(vel, rate, cf, ci):
 @compiled_part
 def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci):
     """:meth:`PPFController.compute` (see :class:`~ppfc_mj.control.base.CompiledController`)."""
-    par, qp = fv1(cf, ci, PF.PAR), iv1(ci, PI.PAR)
-    n = qp[PQ.N]
+    par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
+    n = qp[IntParam.N]
     _position_law(t, x_d, v_d, pos, vel, cf, ci)
     _networks_and_observers(vel, rate, cf, ci)
-    coupled, direct = fv2(cf, ci, PF.COUPLED, 3), fv2(cf, ci, PF.DIRECT, 3)
-    nn_x, nn_a = fv2(cf, ci, PF.NN_POS, 3), fv2(cf, ci, PF.NN_ATT, 3)
-    d_x, d_a = fv2(cf, ci, PF.DHAT_POS, 3), fv2(cf, ci, PF.DHAT_ATT, 3)
-    mass, inertia = fv1(cf, ci, PF.MASS), fv2(cf, ci, PF.INERTIA, 3)
-    ka1, ka2 = fv2(cf, ci, PF.KA1, 3), fv2(cf, ci, PF.KA2, 3)
-    fv_, fr, fa = fv2(cf, ci, PF.FILT_VALUE, 2), fv2(cf, ci, PF.FILT_RATE, 2), \
-        fv2(cf, ci, PF.FILT_ACCEL, 2)  # fmt: skip
-    euler_d, s_att, f2 = fv2(cf, ci, PF.EULER_DESIRED, 3), fv2(cf, ci, PF.S_ATT, 3), \
-        fv2(cf, ci, PF.F2, 3)  # fmt: skip
-    g, wn, zeta, dt = par[PS.GRAVITY], par[PS.FILT_WN], par[PS.FILT_ZETA], par[PS.DT]
-    beta, width = par[PS.BETA_ATT], par[PS.WIDTH_ATT]
-    first, norm = qp[PQ.STARTED] == 0, qp[PQ.NORM] != 0
+    coupled, direct = fv2(cf, ci, Field.COUPLED, 3), fv2(cf, ci, Field.DIRECT, 3)
+    nn_x, nn_a = fv2(cf, ci, Field.NN_POS, 3), fv2(cf, ci, Field.NN_ATT, 3)
+    d_x, d_a = fv2(cf, ci, Field.DHAT_POS, 3), fv2(cf, ci, Field.DHAT_ATT, 3)
+    mass, inertia = fv1(cf, ci, Field.MASS), fv2(cf, ci, Field.INERTIA, 3)
+    ka1, ka2 = fv2(cf, ci, Field.KA1, 3), fv2(cf, ci, Field.KA2, 3)
+    fv_, fr, fa = fv2(cf, ci, Field.FILT_VALUE, 2), fv2(cf, ci, Field.FILT_RATE, 2), \
+        fv2(cf, ci, Field.FILT_ACCEL, 2)  # fmt: skip
+    euler_d, s_att, f2 = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.S_ATT, 3), \
+        fv2(cf, ci, Field.F2, 3)  # fmt: skip
+    g, wn, zeta, dt = par[Param.GRAVITY], par[Param.FILT_WN], par[Param.FILT_ZETA], par[Param.DT]
+    beta, width = par[Param.BETA_ATT], par[Param.WIDTH_ATT]
+    first, norm = qp[IntParam.STARTED] == 0, qp[IntParam.NORM] != 0
     for i in range(n):
         m = mass[i]
         ux = virtual_input(a_d[i, 0], coupled[i, 0] + direct[i, 0], nn_x[i, 0], d_x[i, 0], 0.0, m)
@@ -275,21 +326,21 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
                 wrap_angle(euler[i, k] - euler_d[i, k]), rate[i, k] - rate_d, accel_d, f2[i, k],
                 nn_a[i, k], d_a[i, k], inertia[i, k], ka1[i, k], ka2[i, k], beta, width,
             )  # fmt: skip
-    qp[PQ.STARTED] = 1
+    qp[IntParam.STARTED] = 1
 
 
 @compiled_part
 def commit(applied, rot, cf, ci):
     """:meth:`PPFController.commit`: observers and networks advance with the applied wrench."""
-    par, qp = fv1(cf, ci, PF.PAR), iv1(ci, PI.PAR)
-    n, nodes, dt = qp[PQ.N], qp[PQ.J], par[PS.DT]
-    nn_x, nn_a = fv2(cf, ci, PF.NN_POS, 3), fv2(cf, ci, PF.NN_ATT, 3)
-    if qp[PQ.OBS_ON]:
-        mass, inertia = fv1(cf, ci, PF.MASS), fv2(cf, ci, PF.INERTIA, 3)
-        xi_x, d_x = fv2(cf, ci, PF.XI_POS, 3), fv2(cf, ci, PF.DHAT_POS, 3)
-        xi_a, d_a = fv2(cf, ci, PF.XI_ATT, 3), fv2(cf, ci, PF.DHAT_ATT, 3)
-        f2 = fv2(cf, ci, PF.F2, 3)
-        g = par[PS.GRAVITY]
+    par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
+    n, nodes, dt = qp[IntParam.N], qp[IntParam.J], par[Param.DT]
+    nn_x, nn_a = fv2(cf, ci, Field.NN_POS, 3), fv2(cf, ci, Field.NN_ATT, 3)
+    if qp[IntParam.OBS_ON]:
+        mass, inertia = fv1(cf, ci, Field.MASS), fv2(cf, ci, Field.INERTIA, 3)
+        xi_x, d_x = fv2(cf, ci, Field.XI_POS, 3), fv2(cf, ci, Field.DHAT_POS, 3)
+        xi_a, d_a = fv2(cf, ci, Field.XI_ATT, 3), fv2(cf, ci, Field.DHAT_ATT, 3)
+        f2 = fv2(cf, ci, Field.F2, 3)
+        g = par[Param.GRAVITY]
         for i in range(n):
             for k in range(3):
                 fall = g if k == 2 else 0.0
@@ -297,10 +348,10 @@ def commit(applied, rot, cf, ci):
                 xi_x[i, k] = observer_advance(xi_x[i, k], a_x, d_x[i, k], dt)
                 a_a = torque_accel(applied[i, 1 + k], inertia[i, k], f2[i, k], nn_a[i, k])
                 xi_a[i, k] = observer_advance(xi_a[i, k], a_a, d_a[i, k], dt)
-    if qp[PQ.NET_ON]:
-        gamma, scale, leak = par[PS.NET_GAMMA], par[PS.NET_SCALE], par[PS.NET_LEAK]
-        for field_phi, field_s, field_w in ((PF.PHI_POS, PF.S_POS, PF.W_POS),
-                                            (PF.PHI_ATT, PF.S_ATT, PF.W_ATT)):  # fmt: skip
+    if qp[IntParam.NET_ON]:
+        gamma, scale, leak = par[Param.NET_GAMMA], par[Param.NET_SCALE], par[Param.NET_LEAK]
+        for field_phi, field_s, field_w in ((Field.PHI_POS, Field.S_POS, Field.W_POS),
+                                            (Field.PHI_ATT, Field.S_ATT, Field.W_ATT)):  # fmt: skip
             phi, signal = fv2(cf, ci, field_phi, nodes), fv2(cf, ci, field_s, 3)
             w = fv3(cf, ci, field_w, nodes, 3)
             for i in range(n):
@@ -315,16 +366,16 @@ COMPILED = CompiledController(
     compute=compute,
     commit=commit,
     telemetry={
-        "formation_error": PF.FORMATION_ERROR,
-        "funnel": PF.FUNNEL,
-        "iota": PF.IOTA,
-        "eps": PF.EPS,
-        "sliding": PF.SLIDING,
-        "d_hat_position": PF.DHAT_POS,
-        "d_hat_attitude": PF.DHAT_ATT,
-        "network_position": PF.NN_POS,
-        "network_attitude": PF.NN_ATT,
-        "euler_desired": PF.EULER_DESIRED,
+        "formation_error": Field.FORMATION_ERROR,
+        "funnel": Field.FUNNEL,
+        "iota": Field.IOTA,
+        "eps": Field.EPS,
+        "sliding": Field.SLIDING,
+        "d_hat_position": Field.DHAT_POS,
+        "d_hat_attitude": Field.DHAT_ATT,
+        "network_position": Field.NN_POS,
+        "network_attitude": Field.NN_ATT,
+        "euler_desired": Field.EULER_DESIRED,
     },
-    breach=PI.BREACH,
+    breach=IntField.BREACH,
 )

@@ -1,0 +1,123 @@
+"""A changed law reaches the compiled path without clearing any cache.
+
+numba's on-disk cache is keyed on the cached function's own file only (numba issues #1833,
+#9483); the kernel is therefore a closure over a digest of every law's source file
+(:mod:`ppfc_mj.jitkit`), which numba's cache key includes. Shown twice: on a two-line law with
+the same machinery (fast), and on the real closed-loop kernel in a copy of the package, whose
+numba cache is the copy's own and is never cleared between the runs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(code: str, path: Path, cwd: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CACHE")}
+    env["PYTHONPATH"] = str(path)
+    return subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=600)  # fmt: skip
+
+
+_TINY = """
+import json, sys
+import numpy as np
+from ppfc_mj.jitkit import CompiledStep
+import tinylaw
+
+def make(version):
+    def step(k, out):
+        if k < 0:
+            return version
+        out[0] = tinylaw.double(out[0])
+        return 0
+    return step
+
+kernel = CompiledStep(make, "tiny kernel")
+out = np.array([3.0])
+kernel.prepare(out)
+kernel.function(0, out)
+stats = kernel.function.stats
+print(json.dumps({"value": out[0], "hits": sum(stats.cache_hits.values()),
+                  "misses": sum(stats.cache_misses.values())}))
+"""
+
+
+def test_a_changed_law_recompiles_a_small_kernel(tmp_path: Path) -> None:
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    law = lib / "tinylaw.py"
+    law.write_text("from ppfc_mj.lawkit import law\n\n@law\ndef double(x):\n    return 2.0 * x\n")
+    (lib / "kernel_main.py").write_text(_TINY)
+    path = os.pathsep.join([str(lib), str(ROOT)])
+    run = lambda: _run("import runpy; runpy.run_path('kernel_main.py')", path, lib)  # noqa: E731
+    first = run()
+    assert first.returncode == 0, first.stderr
+    a = json.loads(first.stdout.splitlines()[-1])
+    assert a["value"] == 6.0 and a["misses"] == 1
+    again = json.loads(run().stdout.splitlines()[-1])
+    assert again["value"] == 6.0 and again["hits"] == 1 and again["misses"] == 0  # cached
+    law.write_text(law.read_text().replace("2.0 * x", "3.0 * x"))
+    edited = run()
+    assert edited.returncode == 0, edited.stderr
+    b = json.loads(edited.stdout.splitlines()[-1])
+    assert b["value"] == 9.0 and b["misses"] == 1, b  # the edit is picked up: recompiled
+
+
+_PAPER = """
+import json
+import ppfc_mj
+out = {}
+for backend in ("numba", "numpy"):
+    s = ppfc_mj.load_scenario("scenarios/paper.yaml",
+                              ["duration=0.02", f"controller.backend={backend}"])
+    out[backend] = ppfc_mj.simulate(s, progress=False).wrench[0, :, 0].tolist()
+print(json.dumps(out))
+"""
+
+
+def test_a_changed_law_reaches_the_closed_loop_kernel(tmp_path: Path) -> None:
+    copy = tmp_path / "repo"
+    shutil.copytree(ROOT / "ppfc_mj", copy / "ppfc_mj",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    for data in ("models", "scenarios"):
+        shutil.copytree(ROOT / data, copy / data)
+    first = _run(_PAPER, copy, copy)
+    assert first.returncode == 0, first.stderr
+    assert "compiling the closed-loop kernel" in first.stderr
+    before = json.loads(first.stdout.splitlines()[-1])
+    assert (
+        before["numba"] == before["numpy"]
+        or max(abs(x - y) for x, y in zip(before["numba"], before["numpy"], strict=True)) < 1e-9
+    )
+    again = _run(_PAPER, copy, copy)
+    assert "compiling" not in again.stderr  # loaded from the copy's cache
+    # Edit one law in the copy: the collective thrust is 1.5 times the paper's.
+    law = copy / "ppfc_mj" / "control" / "laws" / "position.py"
+    text = law.read_text(encoding="utf-8")
+    old = "    return uz / np.maximum(np.cos(phi) * np.cos(theta), MIN_TILT_COS)"
+    assert old in text
+    law.write_text(
+        text.replace(
+            old,
+            textwrap.indent(
+                "return 1.5 * uz / np.maximum(np.cos(phi) * np.cos(theta), MIN_TILT_COS)", "    "
+            ),
+        ),
+        encoding="utf-8",
+    )
+    edited = _run(_PAPER, copy, copy)
+    assert edited.returncode == 0, edited.stderr
+    assert "compiling the closed-loop kernel" in edited.stderr  # the cache was not trusted
+    after = json.loads(edited.stdout.splitlines()[-1])
+    for backend in ("numba", "numpy"):  # the first command: 1.5 times the paper's hover thrust
+        assert abs(after[backend][0] - 1.5 * before[backend][0]) < 1e-9 * before[backend][0]
+    assert max(abs(x - y) for x, y in zip(after["numba"], after["numpy"], strict=True)) < 1e-9

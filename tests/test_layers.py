@@ -1,0 +1,214 @@
+"""The package's shape, read from its source: one direction of imports, no circles, small modules.
+
+Every ``import`` of every module counts, also those inside functions. Layers, lowest first::
+
+    base       errors, _resources, lawkit, rotation, jitkit
+    parts      reference | control | world      (independent of one another)
+    scenario   schema, loading, formations
+    build      scenario -> RunSpec
+    sim        loop, backends, kernel, events, result
+    analysis   metrics, certificate
+    record     the Rerun recording
+    api        api, outputs, snapshot
+    tools      the safety gate, the benchmark
+    app        cli, pytest_plugin, the package itself (its lazy API)
+
+A module may import from lower layers and from its own room (its package); nothing else.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parents[1] / "ppfc_mj"
+
+LAYERS: list[tuple[str, ...]] = [
+    (
+        "ppfc_mj.errors",
+        "ppfc_mj._resources",
+        "ppfc_mj.lawkit",
+        "ppfc_mj.rotation",
+        "ppfc_mj.jitkit",
+    ),
+    ("ppfc_mj.reference", "ppfc_mj.control", "ppfc_mj.world"),
+    ("ppfc_mj.scenario",),
+    ("ppfc_mj.build",),
+    ("ppfc_mj.sim",),
+    ("ppfc_mj.analysis",),
+    ("ppfc_mj.record",),
+    ("ppfc_mj.api", "ppfc_mj.outputs", "ppfc_mj.snapshot"),
+    ("ppfc_mj.gate", "ppfc_mj.bench"),
+    ("ppfc_mj.cli", "ppfc_mj.pytest_plugin", "ppfc_mj"),
+]
+BASE = set(LAYERS[0])  # the base modules may use one another (no circles, checked below)
+MAX_LINES = 500
+MAX_COMPILED_LINES = 350  # compiled-step code outside the law modules of ppfc_mj/control
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for f in PKG.rglob("*.py"):
+        parts = f.relative_to(PKG.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = f
+    return out
+
+
+MODULES = _modules()
+
+
+def _room(module: str) -> str:
+    """The layer entry a module belongs to (``ppfc_mj.world.effects.drag`` -> ``ppfc_mj.world``)."""
+    best = ""
+    for layer in LAYERS:
+        for room in layer:
+            inside = module == room or (room != "ppfc_mj" and module.startswith(room + "."))
+            if inside and len(room) > len(best):
+                best = room
+    if not best:
+        raise AssertionError(f"{module} belongs to no layer: add it to LAYERS")
+    return best
+
+
+def _layer(module: str) -> int:
+    room = _room(module)
+    return next(k for k, layer in enumerate(LAYERS) if room in layer)
+
+
+def _imports(module: str) -> set[str]:
+    """The ppfc_mj modules ``module`` imports anywhere in its source."""
+    path = MODULES[module]
+    is_pkg = path.name == "__init__.py"
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        names: list[str] = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = module.split(".") if is_pkg else module.split(".")[:-1]
+                parts = parts[: len(parts) - (node.level - 1)]
+                base = ".".join([*parts, base] if base else parts)
+            names = [
+                f"{base}.{a.name}" if f"{base}.{a.name}" in MODULES else base for a in node.names
+            ]
+        for name in names:
+            while name and name not in MODULES:
+                name = name.rpartition(".")[0]
+            if name and name != module:
+                found.add(name)
+    return found
+
+
+GRAPH = {m: _imports(m) for m in MODULES}
+
+
+def test_every_module_has_a_layer() -> None:
+    for m in MODULES:
+        _layer(m)
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_imports_only_run_downward(module: str) -> None:
+    mine, room = _layer(module), _room(module)
+    for target in sorted(GRAPH[module]):
+        theirs, other = _layer(target), _room(target)
+        if other == room or (room in BASE and other in BASE):
+            continue
+        assert theirs < mine, (
+            f"{module} (layer {LAYERS[mine]}) imports {target} (layer {LAYERS[theirs]})"
+        )
+
+
+def test_the_parts_do_not_know_one_another() -> None:
+    parts = LAYERS[1]
+    for m in MODULES:
+        if _room(m) in parts:
+            crossing = {t for t in GRAPH[m] if _room(t) in parts and _room(t) != _room(m)}
+            assert not crossing, f"{m} imports {sorted(crossing)}"
+
+
+def test_no_import_circles() -> None:
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    circles: list[list[str]] = []
+
+    def visit(v: str) -> None:  # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in GRAPH[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                circles.append(sorted(comp))
+
+    for v in sorted(GRAPH):
+        if v not in index:
+            visit(v)
+    assert not circles, f"import circles: {circles}"
+
+
+def test_modules_stay_small() -> None:
+    sizes = {m: p.read_text(encoding="utf-8").count("\n") + 1 for m, p in MODULES.items()}
+    big = {m: n for m, n in sizes.items() if n > MAX_LINES}
+    assert not big, f"modules over {MAX_LINES} lines: {big}"
+
+
+def _compiled_lines(path: Path) -> int:
+    """Lines of functions that run compiled: ``@njit``/``@compiled_part`` and the kernel's
+    closure (a function defined inside a function of a module that makes kernels)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    total = 0
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef):
+            marks = " ".join(ast.unparse(d) for d in node.decorator_list)
+            if any(k in marks for k in ("njit", "jit", "cfunc", "vectorize", "compiled_part")):
+                total += node.end_lineno - node.lineno + 1
+    if "CompiledStep(" in path.read_text(encoding="utf-8"):  # a kernel factory's closure
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef) and node.name == "closed_loop_step":
+                total += node.end_lineno - node.lineno + 1
+    return total
+
+
+def test_compiled_step_code_outside_the_laws_is_small() -> None:
+    outside = {
+        m: _compiled_lines(p) for m, p in MODULES.items() if not m.startswith("ppfc_mj.control")
+    }
+    outside = {m: n for m, n in outside.items() if n}
+    total = sum(outside.values())
+    print(f"compiled-step code outside ppfc_mj/control: {total} lines {outside}")
+    assert total <= MAX_COMPILED_LINES, outside
+
+
+def test_the_sim_layer_alone_chooses_backends() -> None:
+    """numba reaches the numpy path nowhere: only jitkit, the kernel, the compiled backend and
+    controllers' compiled steps import it."""
+    users = set()
+    for m, p in MODULES.items():
+        tree = ast.parse(p.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            mods = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and not node.level:
+                mods = [node.module or ""]
+            if any(x == "numba" or x.startswith("numba.") for x in mods):
+                users.add(m)
+    assert users == {"ppfc_mj.jitkit", "ppfc_mj.sim.kernel"}, users
