@@ -61,17 +61,19 @@ def run(
     block = max(1, n_steps // 100)
     step_fn, advance, refill = backend.step, backend.advance, backend.refill
     track = bar is not None or on_block is not None
+    inputs_bit, stopped_bits = int(Code.INPUTS), int(Code.DIVERGED | Code.BAD_THRUST)
     step = 0
     wall0 = time.perf_counter()
     try:
         for step in range(n_steps + 1):
             code = step_fn(step)
-            if code & Code.INPUTS:  # the next block of time-only inputs
-                refill(step)
-                code = step_fn(step)
+            if code:  # (Code members are looked up only here: 85 ns each)
+                if code & inputs_bit:  # the next block of time-only inputs
+                    refill(step)
+                    code = step_fn(step)
             if code:
                 t = step * dt
-                if code & (Code.DIVERGED | Code.BAD_THRUST):
+                if code & stopped_bits:
                     if code & Code.DIVERGED:  # the state after the mj_step of step - 1
                         step -= 1
                         t = step * dt + dt
