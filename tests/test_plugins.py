@@ -31,6 +31,10 @@ def test_every_schema_kind_has_its_implementation_and_back() -> None:
     assert _kinds(PATH_CONFIGS) == set(path_kinds())
     assert _kinds(YAW_CONFIGS) == set(yaw_kinds())
     assert _kinds(CONTROLLER_CONFIGS) == set(control_base.controller_kinds())
+    from ppfc_mj.scenario.schema import SensorConfig
+    from ppfc_mj.world.sensors import sensor_kinds
+
+    assert set(SensorConfig.model_fields["kind"].annotation.__args__) == set(sensor_kinds())
     # The schema's fields are the implementation's parameters, one to one.
     for config in (*PATH_CONFIGS, *YAW_CONFIGS):
         kind = _kinds([config]).pop()

@@ -120,6 +120,9 @@ class TruthConfig(_Strict):
 
 
 class SensorConfig(_Strict):
+    """``sensors``: the sensor model (``kind``, from ``ppfc_mj.world.sensors``) and its keys."""
+
+    kind: Literal["gaussian"] = "gaussian"
     position_noise: NonNegFloat = 0.0
     velocity_noise: NonNegFloat = 0.0
     attitude_noise: NonNegFloat = 0.0

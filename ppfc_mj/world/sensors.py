@@ -34,6 +34,11 @@ class SensorModel(ABC):
 
     noisy: bool
 
+    @classmethod
+    @abstractmethod
+    def from_config(cls, config: dict) -> SensorModel:
+        """The model of the scenario's ``sensors`` block (a plain mapping)."""
+
     @abstractmethod
     def draw(self, rng: np.random.Generator, out: np.ndarray) -> None:
         """Fill ``out`` ``(chunk, 4, n, 3)`` with the corruption of the next ``chunk`` steps."""
@@ -67,6 +72,11 @@ class GaussianNoise(SensorModel):
     def __init__(self, position: float, velocity: float, euler: float, euler_rate: float) -> None:
         self.sigma = np.array([position, velocity, euler, euler_rate], dtype=float)
         self.noisy = bool(np.any(self.sigma > 0))
+
+    @classmethod
+    def from_config(cls, config: dict) -> GaussianNoise:
+        c = config
+        return cls(c["position_noise"], c["velocity_noise"], c["attitude_noise"], c["rate_noise"])
 
     def draw(self, rng: np.random.Generator, out: np.ndarray) -> None:
         rng.standard_normal(out=out)
