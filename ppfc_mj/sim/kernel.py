@@ -238,6 +238,16 @@ def _truth(f, ix, b, per_drone):
 
 
 @njit
+def _truth_to_xfrc(f, ix, xfrc):
+    """The truth wrench alone into xfrc_applied (actuator route, or no next step)."""
+    fw, tw = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3)
+    ids = iv1(ix, IntField.BODY_IDS)
+    for i in range(ids.shape[0]):
+        for c in range(3):
+            xfrc[ids[i], c], xfrc[ids[i], 3 + c] = fw[i, c], tw[i, c]
+
+
+@njit
 def _put(out, col, a):
     """``a`` (n, m) into ``out[col : col + n m]``, drone-major (as ``series[row] = a``)."""
     for i in range(a.shape[0]):
@@ -373,11 +383,7 @@ def _make(compute, commit, breach_field: int):
                 _log_row(f, ix, cf, ci, b, log[row], rotor_force)
                 qp[_ROW] = row + 1
             if not wrench_route or k == qp[_STEPS] or code & Code.STOP:
-                fw, tw, ids = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3), \
-                    iv1(ix, IntField.BODY_IDS)  # fmt: skip
-                for i in range(n):
-                    for c in range(3):
-                        xfrc[ids[i], c], xfrc[ids[i], 3 + c] = fw[i, c], tw[i, c]
+                _truth_to_xfrc(f, ix, xfrc)
             else:
                 _rotors(f, ix, ctrl, act, xfrc)
             return code

@@ -176,8 +176,9 @@ def pack(ctrl) -> Layout:
 
 @compiled_part
 def _position_law(t, x_d, v_d, pos, vel, cf, ci):
-    """E = H X_tilde, funnel, error transform, S and the E_ddot demand; returns nothing, sets
-    the breach flags, then X_tilde_ddot = H^-1 E_ddot (+ the literal law's direct part)."""
+    """``E = H X_tilde``, the funnel and the breach flags, the error transform, ``S`` and the
+    ``E_ddot`` demand, then ``X_tilde_ddot = H^-1 E_ddot`` (the literal law's direct part is
+    added by :func:`compute`)."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
     n = qp[IntParam.N]
     x_tilde, x_tilde_dot = fv2(cf, ci, Field.X_TILDE, 3), fv2(cf, ci, Field.X_TILDE_DOT, 3)
@@ -237,40 +238,31 @@ def _position_law(t, x_d, v_d, pos, vel, cf, ci):
 
 
 @compiled_part
+def _network_output(z, centres, width, scale, phi, weights, out):
+    """``Phi(Z)`` and the output ``W^T Phi / L`` of every drone's network, node by node."""
+    for i in range(out.shape[0]):
+        for j in range(centres.shape[0]):
+            phi[i, j] = rbf_basis(z[i, 0], z[i, 1], z[i, 2], centres[j], width)
+        for k in range(3):
+            acc = phi[i, 0] * weights[i, 0, k]
+            for j in range(1, centres.shape[0]):
+                acc += phi[i, j] * weights[i, j, k]
+            out[i, k] = acc / scale
+
+
+@compiled_part
 def _networks_and_observers(vel, rate, cf, ci):
     """Network outputs ``W^T Phi / L`` and observer estimates (both start on the first call)."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
     n, nodes = qp[IntParam.N], qp[IntParam.J]
     if qp[IntParam.NET_ON]:
         scale = par[Param.NET_SCALE]
-        for z, field_c, width, field_phi, field_w, field_out in (
-            (
-                vel,
-                Field.CENTRES_POS,
-                par[Param.NET_WIDTH_POS],
-                Field.PHI_POS,
-                Field.W_POS,
-                Field.NN_POS,
-            ),
-            (
-                rate,
-                Field.CENTRES_ATT,
-                par[Param.NET_WIDTH_ATT],
-                Field.PHI_ATT,
-                Field.W_ATT,
-                Field.NN_ATT,
-            ),
-        ):
-            centres, phi = fv1(cf, ci, field_c), fv2(cf, ci, field_phi, nodes)
-            w, out = fv3(cf, ci, field_w, nodes, 3), fv2(cf, ci, field_out, 3)
-            for i in range(n):
-                for j in range(nodes):
-                    phi[i, j] = rbf_basis(z[i, 0], z[i, 1], z[i, 2], centres[j], width)
-                for k in range(3):
-                    acc = phi[i, 0] * w[i, 0, k]
-                    for j in range(1, nodes):
-                        acc += phi[i, j] * w[i, j, k]
-                    out[i, k] = acc / scale
+        _network_output(vel, fv1(cf, ci, Field.CENTRES_POS), par[Param.NET_WIDTH_POS], scale,
+                        fv2(cf, ci, Field.PHI_POS, nodes), fv3(cf, ci, Field.W_POS, nodes, 3),
+                        fv2(cf, ci, Field.NN_POS, 3))  # fmt: skip
+        _network_output(rate, fv1(cf, ci, Field.CENTRES_ATT), par[Param.NET_WIDTH_ATT], scale,
+                        fv2(cf, ci, Field.PHI_ATT, nodes), fv3(cf, ci, Field.W_ATT, nodes, 3),
+                        fv2(cf, ci, Field.NN_ATT, 3))  # fmt: skip
     xi_x, d_x = fv2(cf, ci, Field.XI_POS, 3), fv2(cf, ci, Field.DHAT_POS, 3)
     xi_a, d_a = fv2(cf, ci, Field.XI_ATT, 3), fv2(cf, ci, Field.DHAT_ATT, 3)
     if qp[IntParam.STARTED] == 0:  # xi(0) = q_dot(0)
@@ -296,10 +288,10 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
     d_x, d_a = fv2(cf, ci, Field.DHAT_POS, 3), fv2(cf, ci, Field.DHAT_ATT, 3)
     mass, inertia = fv1(cf, ci, Field.MASS), fv2(cf, ci, Field.INERTIA, 3)
     ka1, ka2 = fv2(cf, ci, Field.KA1, 3), fv2(cf, ci, Field.KA2, 3)
-    fv_, fr, fa = fv2(cf, ci, Field.FILT_VALUE, 2), fv2(cf, ci, Field.FILT_RATE, 2), \
-        fv2(cf, ci, Field.FILT_ACCEL, 2)  # fmt: skip
-    euler_d, s_att, f2 = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.S_ATT, 3), \
-        fv2(cf, ci, Field.F2, 3)  # fmt: skip
+    fv_, fr = fv2(cf, ci, Field.FILT_VALUE, 2), fv2(cf, ci, Field.FILT_RATE, 2)
+    fa = fv2(cf, ci, Field.FILT_ACCEL, 2)
+    euler_d, s_att = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.S_ATT, 3)
+    f2 = fv2(cf, ci, Field.F2, 3)
     g, wn, zeta, dt = par[Param.GRAVITY], par[Param.FILT_WN], par[Param.FILT_ZETA], par[Param.DT]
     beta, width = par[Param.BETA_ATT], par[Param.WIDTH_ATT]
     first, norm = qp[IntParam.STARTED] == 0, qp[IntParam.NORM] != 0
