@@ -2,7 +2,7 @@
 
 Every ``import`` of every module counts, also those inside functions. Layers, lowest first::
 
-    base       errors, _resources, lawkit, rotation, jitkit
+    base       errors, _resources, registry, lawkit, rotation, jitkit
     parts      reference | control | world      (independent of one another)
     scenario   schema, loading, formations
     build      scenario -> RunSpec
@@ -29,6 +29,7 @@ LAYERS: list[tuple[str, ...]] = [
     (
         "ppfc_mj.errors",
         "ppfc_mj._resources",
+        "ppfc_mj.registry",
         "ppfc_mj.lawkit",
         "ppfc_mj.rotation",
         "ppfc_mj.jitkit",

@@ -88,7 +88,7 @@ class HoverPD(Controller):
 
 @pytest.fixture
 def hover_spec(monkeypatch):
-    monkeypatch.setitem(control_base._REGISTRY, "hover_pd", HoverPD)
+    monkeypatch.setitem(control_base.CONTROLLERS._items, "hover_pd", HoverPD)
     s = load_scenario(
         SCENARIOS / "paper_safe.yaml",
         [

@@ -25,6 +25,7 @@ import numpy as np
 
 from ppfc_mj.control.laws.funnel import Funnel
 from ppfc_mj.control.topology import Topology
+from ppfc_mj.registry import Registry
 
 __all__ = [
     "Measurement",
@@ -32,6 +33,7 @@ __all__ = [
     "ControllerContext",
     "Controller",
     "CompiledController",
+    "CONTROLLERS",
     "register_controller",
     "controller_class",
     "controller_kinds",
@@ -162,40 +164,6 @@ class Controller(ABC):
         return None
 
 
-_C = TypeVar("_C", bound=type[Controller])
-_REGISTRY: dict[str, type[Controller]] = {}
-
-
-def register_controller(kind: str) -> Callable[[_C], _C]:
-    """Class decorator: make a :class:`Controller` selectable as ``controller.kind: KIND``."""
-
-    def add(cls: _C) -> _C:
-        if kind in _REGISTRY:
-            raise ValueError(f"controller kind '{kind}' registered twice")
-        cls.kind = kind
-        _REGISTRY[kind] = cls
-        return cls
-
-    return add
-
-
-def controller_kinds() -> tuple[str, ...]:
-    _load_all()
-    return tuple(_REGISTRY)
-
-
-def controller_class(kind: str) -> type[Controller]:
-    """The controller registered as ``kind``.
-
-    Raises:
-        KeyError: naming the known kinds.
-    """
-    _load_all()
-    if kind not in _REGISTRY:
-        raise KeyError(f"unknown controller kind '{kind}'; known: {sorted(_REGISTRY)}")
-    return _REGISTRY[kind]
-
-
 def _load_all() -> None:
     """Import every controller package of :mod:`ppfc_mj.control` (each registers itself)."""
     import importlib
@@ -206,3 +174,28 @@ def _load_all() -> None:
     for info in pkgutil.iter_modules(pkg.__path__):
         if info.ispkg and info.name != "laws":
             importlib.import_module(f"{pkg.__name__}.{info.name}")
+
+
+CONTROLLERS: Registry[Controller] = Registry("controller kind", _load_all)
+"""The controllers by ``controller.kind``."""
+
+_C = TypeVar("_C", bound=type[Controller])
+
+
+def register_controller(kind: str) -> Callable[[_C], _C]:
+    """Class decorator: make a :class:`Controller` selectable as ``controller.kind: KIND``."""
+
+    def add(cls: _C) -> _C:
+        cls.kind = kind
+        return CONTROLLERS.register(kind)(cls)
+
+    return add
+
+
+def controller_kinds() -> tuple[str, ...]:
+    return tuple(CONTROLLERS.entries())
+
+
+def controller_class(kind: str) -> type[Controller]:
+    """The controller registered as ``kind`` (``KeyError`` naming the known kinds)."""
+    return CONTROLLERS[kind]

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol, TypeVar
+from typing import Protocol
 
 import numpy as np
+
+from ppfc_mj.registry import Registry
 
 __all__ = [
     "COLUMNS",
@@ -37,37 +39,26 @@ class Yaw(Protocol):
         ...
 
 
-_T = TypeVar("_T")
-_PATHS: dict[str, type] = {}
-_YAWS: dict[str, type] = {}
+PATHS: Registry[Path] = Registry("reference path kind")
+YAWS: Registry[Yaw] = Registry("reference yaw kind")
 
 
-def _register(table: dict[str, type], kind: str) -> Callable[[type[_T]], type[_T]]:
-    def add(cls: type[_T]) -> type[_T]:
-        if kind in table:
-            raise ValueError(f"reference kind '{kind}' registered twice")
-        table[kind] = cls
-        return cls
-
-    return add
-
-
-def path_kind(kind: str) -> Callable[[type[_T]], type[_T]]:
+def path_kind(kind: str) -> Callable[[type], type]:
     """Class decorator: register a path under the scenario's ``reference.path.kind``."""
-    return _register(_PATHS, kind)
+    return PATHS.register(kind)
 
 
-def yaw_kind(kind: str) -> Callable[[type[_T]], type[_T]]:
+def yaw_kind(kind: str) -> Callable[[type], type]:
     """Class decorator: register a yaw reference under ``reference.yaw.kind``."""
-    return _register(_YAWS, kind)
+    return YAWS.register(kind)
 
 
 def path_kinds() -> dict[str, type]:
-    return dict(_PATHS)
+    return PATHS.entries()
 
 
 def yaw_kinds() -> dict[str, type]:
-    return dict(_YAWS)
+    return YAWS.entries()
 
 
 @dataclass(frozen=True)

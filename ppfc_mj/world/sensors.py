@@ -12,11 +12,11 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from typing import TypeVar
 
 import numpy as np
 
 from ppfc_mj.lawkit import law
+from ppfc_mj.registry import Registry
 
 __all__ = ["SensorModel", "GaussianNoise", "sensor_model", "sensor_kinds", "corrupt", "CHANNELS"]
 
@@ -44,20 +44,16 @@ class SensorModel(ABC):
         """Fill ``out`` ``(chunk, 4, n, 3)`` with the corruption of the next ``chunk`` steps."""
 
 
-_S = TypeVar("_S", bound=type[SensorModel])
-_REGISTRY: dict[str, type[SensorModel]] = {}
+SENSORS: Registry[SensorModel] = Registry("sensor model")
 
 
-def sensor_model(kind: str) -> Callable[[_S], _S]:
-    def add(cls: _S) -> _S:
-        _REGISTRY[kind] = cls
-        return cls
-
-    return add
+def sensor_model(kind: str) -> Callable[[type[SensorModel]], type[SensorModel]]:
+    """Class decorator: register a sensor model under ``sensors.kind``."""
+    return SENSORS.register(kind)
 
 
 def sensor_kinds() -> dict[str, type[SensorModel]]:
-    return dict(_REGISTRY)
+    return SENSORS.entries()
 
 
 @sensor_model("gaussian")

@@ -15,11 +15,11 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from typing import TypeVar
 
 import numpy as np
 
 from ppfc_mj.lawkit import law
+from ppfc_mj.registry import Registry
 
 __all__ = ["TruthEffect", "Truth", "truth_effect", "effect_kinds", "truth_wrench"]
 
@@ -52,24 +52,17 @@ class TruthEffect(ABC):
         return None
 
 
-_E = TypeVar("_E", bound=type[TruthEffect])
-_REGISTRY: dict[str, type[TruthEffect]] = {}
+EFFECTS: Registry[TruthEffect] = Registry("truth effect")
+"""The truth effects, applied in registration order."""
 
 
-def truth_effect(name: str) -> Callable[[_E], _E]:
-    """Class decorator: register an effect (applied in registration order)."""
-
-    def add(cls: _E) -> _E:
-        if name in _REGISTRY:
-            raise ValueError(f"truth effect '{name}' registered twice")
-        _REGISTRY[name] = cls
-        return cls
-
-    return add
+def truth_effect(name: str) -> Callable[[type[TruthEffect]], type[TruthEffect]]:
+    """Class decorator: register an effect."""
+    return EFFECTS.register(name)
 
 
 def effect_kinds() -> dict[str, type[TruthEffect]]:
-    return dict(_REGISTRY)
+    return EFFECTS.entries()
 
 
 class Truth:
