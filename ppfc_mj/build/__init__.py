@@ -1,0 +1,214 @@
+"""From a scenario to the frozen parameter records of a run, with every cross-check.
+
+:func:`build` is the one place that reads a :class:`~ppfc_mj.scenario.Scenario` and turns it
+into the records the parts are made from: a platform and an initial state per drone, the
+formation offsets, the topology, the funnel, the controller's kind, context and parameters, the
+reference, the truth effects, the sensor model and the step timing (:class:`RunSpec`). Everything
+downstream (the scene, the plant, the controller, the analysis, the recording) reads the
+:class:`RunSpec`; nothing goes back to the scenario file. Cross-field problems (a topology that
+does not reach every drone, ``|E(0)| >= rho0``, rates that do not divide the physics rate...)
+raise :class:`~ppfc_mj.ScenarioError` naming the key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from ppfc_mj import reference
+from ppfc_mj.build.checks import (
+    check_expectations,
+    check_rates,
+    check_reference,
+    initial_formation_error,
+)
+from ppfc_mj.control.base import ControllerContext, controller_class
+from ppfc_mj.control.laws.funnel import Funnel
+from ppfc_mj.control.topology import Topology, TopologyError
+from ppfc_mj.errors import PlatformError, ScenarioError
+from ppfc_mj.scenario import Scenario
+from ppfc_mj.world.effects import TruthEffect, build_effects
+from ppfc_mj.world.platform import Platform
+from ppfc_mj.world.sensors import SensorModel, sensor_kinds
+from ppfc_mj.world.state import InitialState
+
+__all__ = ["RunSpec", "Timing", "build"]
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Steps of a run: ``n_steps`` physics steps of ``dt``; control every ``every_ctrl`` steps,
+    a logged row every ``every_log`` steps (``n_rows`` rows at most)."""
+
+    dt: float
+    n_steps: int
+    every_ctrl: int
+    every_log: int
+
+    @property
+    def control_dt(self) -> float:
+        return self.dt * self.every_ctrl
+
+    @property
+    def n_rows(self) -> int:
+        return self.n_steps // self.every_log + 1
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything a run is made of, built once from a scenario (see the module docstring)."""
+
+    scenario: Scenario
+    platforms: tuple[Platform, ...]
+    initial: tuple[InitialState, ...]
+    offsets: np.ndarray  # (n, 3) formation offsets h_i, m
+    topology: Topology
+    funnel: Funnel
+    controller_kind: str
+    controller_context: ControllerContext
+    controller_params: Any
+    reference: reference.Reference
+    effects: tuple[TruthEffect, ...]
+    sensors: SensorModel
+    timing: Timing
+
+    @property
+    def n_drones(self) -> int:
+        return len(self.platforms)
+
+    @property
+    def mass(self) -> np.ndarray:
+        return np.array([p.mass for p in self.platforms])
+
+    @property
+    def inertia(self) -> np.ndarray:
+        return np.array([p.inertia for p in self.platforms])
+
+
+def _err(s: Scenario, key: str, reason: str) -> ScenarioError:
+    return ScenarioError(s.source_file, key, reason)
+
+
+def build(s: Scenario) -> RunSpec:
+    """The :class:`RunSpec` of a validated scenario.
+
+    Raises:
+        ScenarioError: a cross-field problem, naming the key path.
+    """
+    check_rates(s)
+    check_reference(s)
+    check_expectations(s)
+    platforms = _platforms(s)
+    topo = _topology(s)
+    fun = _funnel(s)
+    offsets = np.array([d.offset for d in s.drones], dtype=float)
+    ref = reference.from_params(s.reference.path.model_dump(), s.reference.yaw.model_dump())
+    e0 = initial_formation_error(s, topo, ref, offsets)
+    ratio0 = np.abs(e0) / fun.rho0
+    if np.any(ratio0 >= 1.0):
+        i, k = np.unravel_index(int(np.argmax(ratio0)), ratio0.shape)
+        raise _err(
+            s, "funnel.rho0",
+            f"|E(0)| = {abs(e0[i, k]):.3f} m >= rho0 = {fun.rho0[i, k]:g} m for drone{i} axis "
+            f"{'xyz'[k]}: the funnel must contain the initial formation error "
+            f"(largest |E(0)| is {np.abs(e0).max():.3f} m)",
+        )  # fmt: skip
+    mass = np.array([p.mass for p in platforms])
+    inertia = np.array([p.inertia for p in platforms])
+    ph = s.physics
+    timing = Timing(
+        dt=ph.timestep,
+        n_steps=int(round(s.duration / ph.timestep)),
+        every_ctrl=s.physics_steps_per_control,
+        every_log=s.physics_steps_per_log,
+    )
+    kind = s.controller.kind
+    cls = controller_class(kind)
+    try:
+        params = cls.params_from(s.controller.model_dump())
+    except ValueError as exc:
+        raise _err(s, "controller", str(exc)) from None
+    context = ControllerContext(topo, fun, mass, inertia, ph.gravity, 1.0 / ph.control_rate)
+    return RunSpec(
+        scenario=s,
+        platforms=platforms,
+        initial=_initial_states(s),
+        offsets=offsets,
+        topology=topo,
+        funnel=fun,
+        controller_kind=kind,
+        controller_context=context,
+        controller_params=params,
+        reference=ref,
+        effects=build_effects(s.truth.model_dump(), mass, inertia),
+        sensors=sensor_kinds()[s.sensors.kind].from_config(s.sensors.model_dump()),
+        timing=timing,
+    )
+
+
+def _platforms(s: Scenario) -> tuple[Platform, ...]:
+    """One :class:`Platform` per drone: the scenario's ``platform`` with per-drone overrides."""
+    try:
+        default = Platform(**s.platform.model_dump())
+    except PlatformError as exc:
+        raise _err(s, f"platform.{exc.key}", exc.reason) from None
+    out = []
+    for i, drone in enumerate(s.drones):
+        override = drone.platform.model_dump(exclude_none=True)
+        try:
+            out.append(replace(default, **override) if override else default)
+        except PlatformError as exc:
+            raise _err(s, f"drones[{i}].platform.{exc.key}", exc.reason) from None
+    return tuple(out)
+
+
+def _initial_states(s: Scenario) -> tuple[InitialState, ...]:
+    """Initial position, velocity, attitude (deg -> rad) and body rates (deg/s -> rad/s)."""
+    return tuple(
+        InitialState(
+            position=d.position,
+            velocity=d.velocity,
+            attitude=tuple(math.radians(a) for a in d.attitude_deg),
+            body_rates=tuple(math.radians(w) for w in d.body_rates_deg),
+        )
+        for d in s.drones
+    )
+
+
+def _topology(s: Scenario) -> Topology:
+    n = s.n_drones
+    pin = s.topology.pinning
+    if len(pin) != n:
+        raise _err(s, "topology.pinning", f"has {len(pin)} entries for {n} drones")
+    edges = []
+    for k, e in enumerate(s.topology.edges):
+        for key in ("receiver", "sender"):
+            if getattr(e, key) >= n:
+                raise _err(
+                    s, f"topology.edges[{k}].{key}", f"drone {getattr(e, key)} does not exist "
+                    f"(drones are 0..{n - 1})"
+                )  # fmt: skip
+        if e.receiver == e.sender:
+            raise _err(s, f"topology.edges[{k}]", "a drone cannot be its own neighbour")
+        edges.append((e.receiver, e.sender, e.weight))
+        if e.both_ways:
+            edges.append((e.sender, e.receiver, e.weight))
+    try:
+        return Topology.from_edges(n, dict(enumerate(pin)), edges)
+    except TopologyError as exc:
+        raise _err(s, "topology", str(exc)) from None
+
+
+def _funnel(s: Scenario) -> Funnel:
+    n, f = s.n_drones, s.funnel
+    arr = {k: np.tile(np.asarray(getattr(f, k), dtype=float), (n, 1))
+           for k in ("rho0", "rho_inf", "decay")}  # fmt: skip
+    for k, v in arr.items():
+        if np.any(v <= 0):
+            raise _err(s, f"funnel.{k}", "must be > 0 on every axis")
+    if np.any(arr["rho_inf"] > arr["rho0"]):
+        raise _err(s, "funnel.rho_inf", "must not exceed rho0")
+    return Funnel(**arr)
