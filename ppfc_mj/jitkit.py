@@ -3,11 +3,12 @@ and named fields in two flat buffers.
 
 - :func:`register_laws` tells numba about every registered law (``register_jitable``), so the
   compiled step calls the functions the numpy path calls.
-- :func:`compile_step` compiles a step function made by a factory, with numba's on-disk cache.
+- :class:`CompiledStep` compiles a step function made by a factory, with numba's on-disk cache.
   numba keys its cache on the cached function's own bytecode and, for a closure, on its closure
   variables, but it never looks at the functions it calls (numba issues #1833, #9483). The
-  factory therefore receives the *law version*, an integer digest of every law's source file
-  (:func:`law_digest`), and must keep it as a closure variable: a changed law is a new cache key,
+  factory therefore receives the *law version*, an integer digest of every law's source file and
+  of every ppfc_mj file the compiled code can refer to (:func:`law_digest`), and must keep it as
+  a closure variable: a changed law is a new cache key,
   so a stale kernel cannot be loaded. The step returns the version it was compiled with when
   called with ``k < 0``, and :class:`CompiledStep` checks it.
 - :class:`Layout`: a float64 buffer ``f`` and an int64 buffer ``ix`` holding named fields back
@@ -25,6 +26,7 @@ import time
 from collections.abc import Callable
 from enum import IntEnum
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -37,7 +39,6 @@ from ppfc_mj import lawkit
 __all__ = [
     "register_laws",
     "law_digest",
-    "compile_step",
     "CompiledStep",
     "Layout",
     "fv1",
@@ -66,10 +67,11 @@ def register_laws() -> None:
             _JITTED.add(fn)
 
 
-def law_digest(*extra: Path) -> str:
-    """sha256 over the names and bytes of every law's source file and ``extra`` files."""
+def law_digest(*modules: ModuleType) -> str:
+    """sha256 over the names and bytes of :func:`ppfc_mj.lawkit.source_files` (the laws, what
+    they and ``modules`` refer to, and those modules)."""
     h = hashlib.sha256()
-    for path in sorted(set(lawkit.source_files()) | {Path(p).resolve() for p in extra}):
+    for path in lawkit.source_files(sys.modules[__name__], *modules):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()
@@ -83,12 +85,14 @@ class CompiledStep:
             ``k < 0``. Its closure variables must be plain values or plain functions (numba
             pickles them into the cache key; a dispatcher would differ in every process).
         name: a label for messages (``"closed-loop kernel"``).
-        extra: source files the step depends on besides the laws (its own module).
+        modules: the modules the step is made in (their files and what they refer to count).
     """
 
-    def __init__(self, make: Callable[[int], Callable[..., int]], name: str, *extra: Path) -> None:
+    def __init__(
+        self, make: Callable[[int], Callable[..., int]], name: str, *modules: ModuleType
+    ) -> None:
         register_laws()
-        self.digest = law_digest(Path(__file__), *extra)
+        self.digest = law_digest(*modules)
         self.version = int(self.digest[:15], 16)
         py_func = make(self.version)
         for cell in py_func.__closure__ or ():
@@ -122,13 +126,6 @@ class CompiledStep:
     def _marker(self) -> Path | None:
         path = getattr(getattr(self.function, "_cache", None), "_cache_path", None)
         return None if path is None else Path(path) / f"ppfc-{self.digest[:20]}.ready"
-
-
-def compile_step(
-    make: Callable[[int], Callable[..., int]], name: str, *extra: Path
-) -> CompiledStep:
-    """:class:`CompiledStep` (see there)."""
-    return CompiledStep(make, name, *extra)
 
 
 class Layout:

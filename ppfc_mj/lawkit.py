@@ -22,6 +22,7 @@ from __future__ import annotations
 import inspect
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 from typing import Any, TypeVar
 
 import numpy as np
@@ -56,9 +57,18 @@ def registered() -> tuple[Callable[..., Any], ...]:
     return tuple(_REGISTERED)
 
 
-def source_files() -> tuple[Path, ...]:
-    """The source files of every registered function, sorted (what the compiled code is made
-    of, besides the compiled step's own module)."""
-    files = {Path(inspect.getsourcefile(fn) or "").resolve() for fn in _REGISTERED}
-    files.add(Path(__file__).resolve())
+def source_files(*modules: ModuleType) -> tuple[Path, ...]:
+    """What compiled code made of the registered functions (and of ``modules``) can depend on,
+    sorted: the files of those functions' modules, and the files of every ppfc_mj function,
+    class or module those modules refer to by name (numba freezes the globals it sees, the
+    constants of an ``IntEnum`` included, into the compiled code)."""
+    holders = {m for m in (inspect.getmodule(fn) for fn in _REGISTERED) if m is not None}
+    holders |= set(modules)
+    files = {Path(__file__).resolve()}
+    for mod in holders:
+        files.add(Path(mod.__file__).resolve())
+        for value in vars(mod).values():
+            owner = inspect.getmodule(value) if callable(value) or inspect.ismodule(value) else None
+            if owner is not None and owner.__name__.split(".")[0] == "ppfc_mj":
+                files.add(Path(owner.__file__).resolve())
     return tuple(sorted(files))

@@ -121,3 +121,22 @@ def test_a_changed_law_reaches_the_closed_loop_kernel(tmp_path: Path) -> None:
     for backend in ("numba", "numpy"):  # the first command: 1.5 times the paper's hover thrust
         assert abs(after[backend][0] - 1.5 * before[backend][0]) < 1e-9 * before[backend][0]
     assert max(abs(x - y) for x, y in zip(after["numba"], after["numpy"], strict=True)) < 1e-9
+
+
+def test_the_digest_covers_what_the_kernel_refers_to() -> None:
+    """Not only the laws: the step-code bits (an IntEnum numba freezes into the kernel), the
+    controller's compiled step and the buffer views are part of the key."""
+    import ppfc_mj.control.ppfc.compiled as ppfc_compiled
+    import ppfc_mj.sim.kernel as kernel
+    from ppfc_mj import lawkit
+
+    files = {p.relative_to(ROOT).as_posix() for p in lawkit.source_files(kernel, ppfc_compiled)}
+    assert {
+        "ppfc_mj/sim/kernel.py",
+        "ppfc_mj/sim/events.py",
+        "ppfc_mj/jitkit.py",
+        "ppfc_mj/control/ppfc/compiled.py",
+        "ppfc_mj/control/laws/funnel.py",
+        "ppfc_mj/world/rotors.py",
+        "ppfc_mj/rotation.py",
+    } <= files

@@ -16,8 +16,8 @@ once and cached on disk; a changed law is a new cache key. Buffers: :class:`Fiel
 
 from __future__ import annotations
 
+import sys
 from enum import IntEnum
-from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -403,6 +403,7 @@ def kernel_for(compiled: CompiledController) -> CompiledStep:
         _KERNELS[key] = CompiledStep(
             _make(compiled.compute, compiled.commit, int(compiled.breach)),
             "closed-loop kernel",
-            Path(__file__),
+            sys.modules[__name__],
+            sys.modules[compiled.compute.__module__],
         )
     return _KERNELS[key]
