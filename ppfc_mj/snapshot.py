@@ -97,7 +97,8 @@ def snapshot(
         import websockets  # noqa: F401
     except ImportError:
         raise SnapshotError(
-            "snapshot needs the websockets package: pip install websockets"
+            "snapshot needs the websockets package (a dependency of ppfc-mj): "
+            "pip install 'websockets>=13'"
         ) from None
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
