@@ -448,3 +448,36 @@ def test_waypoints_reference_is_accepted(tmp_path):
     path = edited(("reference.path", WAYPOINTS))(tmp_path)
     s = ppfc_mj.load_scenario(path)
     assert s.reference.path.times == (0, 5, 10)
+
+
+def _leaves(node: Any, path: tuple = ()) -> list[tuple]:
+    """Every leaf key path of raw scenario data (list entries by index)."""
+    if isinstance(node, dict):
+        return [p for k, v in node.items() for p in _leaves(v, (*path, k))]
+    if isinstance(node, list) and node and all(isinstance(v, (dict, list)) for v in node):
+        return [p for i, v in enumerate(node) for p in _leaves(v, (*path, i))]
+    return [path]
+
+
+BAD_VALUES = ("not-a-number", math.nan, [1, [2]], {"x": 1})
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_every_key_of_every_shipped_scenario_fails_cleanly(path):
+    """Each leaf of each shipped file set to a wrong value: the scenario is either still valid
+    or rejected with a ScenarioError naming the file; never another exception."""
+    raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    checked = 0
+    for leaf in _leaves(raw):
+        for bad in BAD_VALUES:
+            data = copy.deepcopy(raw)
+            node = data
+            for step in leaf[:-1]:
+                node = node[step]
+            node[leaf[-1]] = bad
+            try:
+                ppfc_mj.parse_scenario(data, file=str(path))
+            except ScenarioError as exc:
+                assert exc.file == str(path) and "\n" not in str(exc)
+            checked += 1
+    assert checked >= 4 * 10

@@ -118,13 +118,16 @@ def generate(
     return drones, topo
 
 
-def expand(data: dict[str, Any], formation: Any, start: tuple[float, float, float]) -> dict:
+def expand(
+    data: dict[str, Any], formation: Any, start: tuple[float, float, float], seed: int
+) -> dict:
     """Scenario mapping ``data`` with ``drones`` and ``topology`` generated from ``formation``.
 
     Args:
         data: the raw scenario mapping (not modified).
         formation: the validated ``formation`` block (``scenario.FormationConfig``).
         start: the reference's position at ``t = 0``.
+        seed: the scenario's validated seed (for the jitter).
     """
     drones, topo = generate(
         formation.kind,
@@ -134,6 +137,6 @@ def expand(data: dict[str, Any], formation: Any, start: tuple[float, float, floa
         start,
         v_angle_deg=formation.v_angle_deg,
         jitter=formation.jitter,
-        seed=int(data.get("seed", 0) or 0),
+        seed=seed,
     )
     return {**data, "drones": drones, "topology": topo}

@@ -26,6 +26,7 @@ from ppfc_mj.scenario.schema import (
     FormationConfig,
     ReferenceConfig,
     Scenario,
+    Seed,
     _Strict,
 )
 
@@ -33,8 +34,11 @@ __all__ = ["parse_scenario", "read_scenario", "apply_assignments", "StrictSafeLo
 
 
 class _FormationParts(_Strict):
+    """What a formation is generated from, validated before anything is generated."""
+
     formation: FormationConfig
     reference: ReferenceConfig = ReferenceConfig()
+    seed: Seed = 0
 
 
 def _key_path(loc: tuple[Any, ...]) -> str:
@@ -178,11 +182,11 @@ def _expand_formation(data: dict[str, Any], file: str | None) -> dict[str, Any]:
                 file, key, "a formation generates drones and topology: give one or the other"
             )
     parts = _FormationParts.model_validate(
-        {k: data[k] for k in ("formation", "reference") if k in data}
+        {k: data[k] for k in ("formation", "reference", "seed") if k in data}
     )
     ref = reference.from_params(parts.reference.path.model_dump(), parts.reference.yaw.model_dump())
     start = tuple(float(v) for v in ref.sample(0.0).position)
-    return expand(data, parts.formation, start)
+    return expand(data, parts.formation, start, parts.seed)
 
 
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")

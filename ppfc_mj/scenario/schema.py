@@ -55,6 +55,7 @@ Int = Annotated[int, BeforeValidator(_not_bool)]
 PosFloat = Annotated[Float, Field(gt=0)]
 NonNegFloat = Annotated[Float, Field(ge=0)]
 Vec3 = tuple[Float, Float, Float]
+Seed = Annotated[Int, Field(ge=0)]
 
 
 def _per_axis(value: Any) -> Any:
@@ -319,7 +320,7 @@ class Scenario(_Strict):
     name: Annotated[str, Field(min_length=1)]
     description: str = ""
     duration: Annotated[Float, Field(gt=0, le=3600)] = 40.0
-    seed: Annotated[Int, Field(ge=0)] = 0
+    seed: Seed = 0
     physics: PhysicsConfig = PhysicsConfig()
     platform: PlatformConfig = PlatformConfig()
     truth: TruthConfig = TruthConfig()
