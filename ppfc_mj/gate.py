@@ -36,11 +36,12 @@ def why_unsafe(summary: dict[str, Any]) -> list[str]:
     if summary["status"] != "completed":
         reasons.append(f"run {summary['status']}: {summary['reason']}")
     d, limit = summary["min_distance_m"], summary["safety_distance_m"]
-    if d is not None and d < limit:
+    if d is not None and d <= limit:
         i, j = summary["min_distance_pair"]
+        where = "below" if d < limit else "at"
         reasons.append(
             f"minimum distance {d:.4f} m between drone{i} and drone{j} at "
-            f"t = {summary['min_distance_time_s']:.3f} s is below the safety distance {limit:g} m"
+            f"t = {summary['min_distance_time_s']:.3f} s is {where} the safety distance {limit:g} m"
         )
     for e in summary["events"]:
         if e["kind"] == "contact":

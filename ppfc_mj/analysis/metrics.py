@@ -7,11 +7,13 @@ Definitions (also in ``docs/scenarios.md``):
 * ``*_steady``: the same from ``metrics.steady_after`` seconds on (the start-up transient
   dominates whole-run averages).
 * ``mean_thrust_n``: mean over drones and samples of the collective thrust actually produced
-  (sum of the four rotor forces).
+  (sum of the four rotor forces), leaving out the ``t = 0`` row: no rotor has acted yet then
+  (ideal rotors report 0 N).
 * ``convergence_time_s``: first time after which every drone's position error norm stays inside
   ``metrics.settling_band``; ``null`` if it never does.
 * ``min_distance_m``: smallest centre-to-centre distance over all pairs and *every physics step*.
-* ``safe``: completed, minimum distance >= safety distance, no contact, no funnel breach.
+* ``safe``: completed, minimum distance *above* the safety distance (the paper's ``d_ij > d``:
+  a minimum exactly at ``d`` is unsafe), no contact, no funnel breach.
 """
 
 from __future__ import annotations
@@ -58,14 +60,14 @@ def summarize(result: RunResult) -> dict[str, Any]:
         convergence = None
     else:
         convergence = float(t[outside[-1] + 1]) if outside.size else float(t[0])
-    thrust = np.nansum(result.rotor_thrust, axis=2)
+    thrust = np.nansum(result.rotor_thrust[1:], axis=2)  # row 0: before the first step
     breaches = [e for e in result.events if e.kind == "funnel_breach"]
     contacts = [e for e in result.events if e.kind == "contact"]
     k = int(np.argmin(result.min_distance)) if result.min_distance.size else None
     min_d = float(result.min_distance[k]) if k is not None else None
     iota = np.abs(result.iota)
     cert = certify(result.spec)
-    nothing_unsafe = not breaches and not contacts and (min_d is None or min_d >= s.safety.distance)
+    nothing_unsafe = not breaches and not contacts and (min_d is None or min_d > s.safety.distance)
     safe: bool | None
     if result.status == "completed":
         safe = nothing_unsafe
@@ -98,7 +100,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "mse_position_steady_m2": _f(np.nanmean(pos_err[steady] ** 2)) if steady.any() else None,
         "mse_attitude_steady_rad2": _f(np.nanmean(att_err[steady] ** 2)) if steady.any() else None,
         "final_position_error_m": _f(err_norm[steady].max()) if steady.any() else None,
-        "mean_thrust_n": _f(np.nanmean(thrust)),
+        "mean_thrust_n": _f(np.nanmean(thrust)) if thrust.size else None,
         "convergence_time_s": convergence,
         "settling_band_m": s.metrics.settling_band,
         "steady_after_s": s.metrics.steady_after,

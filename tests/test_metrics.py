@@ -1,0 +1,181 @@
+"""Every summary metric against an independent computation on small synthetic results.
+
+The results here are built by hand (a few rows, two drones), not simulated, so each expected
+value is computed by an explicit loop over samples, drones and axes that shares no code with
+``ppfc_mj.analysis.metrics``. Edge cases: a run that never converges, one that is always inside
+the band, a minimum exactly at the safety distance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ppfc_mj import parse_scenario
+from ppfc_mj.analysis.metrics import summarize
+from ppfc_mj.build import build
+from ppfc_mj.control.ppfc import PPFController
+from ppfc_mj.sim.result import RunResult, SafetyEvent, series_shapes
+
+T = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])  # six logged samples, 1 s apart
+N = 2
+
+
+def _spec(**metrics):
+    data = {
+        "name": "synthetic",
+        "duration": 5.0,
+        "drones": [{"position": [0, 2, 0]}, {"position": [-1, 2, 0], "offset": [-1, 0, 0]}],
+        "topology": {"pinning": [1, 1]},
+        "metrics": {"settling_band": 0.1, "steady_after": 3.0, **metrics},
+        "safety": {"distance": 0.5},
+    }
+    return build(parse_scenario(data))
+
+
+def _result(pos_err: np.ndarray, **changes) -> RunResult:
+    """A result whose position error is ``pos_err`` ``(T, n, 3)``; everything else small."""
+    shapes = series_shapes(N, PPFController.telemetry_widths)
+    rng = np.random.default_rng(3)
+    series = {name: rng.normal(0.0, 0.1, (T.size, *shape)) for name, shape in shapes.items()}
+    series["desired_position"] = rng.normal(0.0, 1.0, (T.size, N, 3))
+    series["position"] = series["desired_position"] + pos_err
+    series["iota"] = rng.uniform(-0.9, 0.9, (T.size, N, 3))
+    fields = dict(
+        spec=_spec(),
+        t=T.copy(),
+        series=series,
+        pairs=np.array([[0, 1]]),
+        pair_distance=np.full((T.size, 1), 1.0),
+        min_distance=np.array([0.8]),
+        min_distance_time=np.array([2.5]),
+        steps=5000,
+    )
+    fields.update(changes)
+    return RunResult(**fields)
+
+
+def _error(norms: list[float]) -> np.ndarray:
+    """Position errors whose largest drone norm at each sample is ``norms[k]`` (drone 1 along
+    x, drone 0 at half of it)."""
+    err = np.zeros((T.size, N, 3))
+    err[:, 1, 0] = norms
+    err[:, 0, 1] = 0.5 * np.asarray(norms)
+    return err
+
+
+@pytest.mark.parametrize(
+    ("norms", "expected"),
+    [
+        ([0.5, 0.3, 0.05, 0.2, 0.05, 0.01], 4.0),  # leaves the band at t = 3, back at t = 4
+        ([0.5, 0.05, 0.05, 0.05, 0.05, 0.05], 1.0),
+        ([0.01] * 6, 0.0),  # always inside: converged from the first sample
+        ([0.5, 0.05, 0.05, 0.05, 0.05, 0.3], None),  # outside at the last sample: never
+        ([0.5, 0.0999, 0.2, 0.0999, 0.0999, 0.0999], 3.0),  # just inside the band
+    ],
+)
+def test_convergence_time(norms, expected) -> None:
+    def independent(t, norms, band):
+        for k in range(len(t)):
+            if all(v <= band for v in norms[k:]):
+                return float(t[k])
+        return None
+
+    r = _result(_error(norms))
+    assert independent(T, norms, 0.1) == expected
+    assert summarize(r)["convergence_time_s"] == expected
+
+
+def test_mse_and_final_error_by_loops() -> None:
+    rng = np.random.default_rng(4)
+    err = rng.normal(0.0, 0.2, (T.size, N, 3))
+    r = _result(err)
+    s = summarize(r)
+    total = steady = 0.0
+    count = steady_count = 0
+    worst = 0.0
+    for k, t in enumerate(T):
+        for i in range(N):
+            norm = math.sqrt(sum(err[k, i, a] ** 2 for a in range(3)))
+            for a in range(3):
+                total += err[k, i, a] ** 2
+                count += 1
+                if t >= 3.0:
+                    steady += err[k, i, a] ** 2
+                    steady_count += 1
+            if t >= 3.0:
+                worst = max(worst, norm)
+    assert s["mse_position_m2"] == pytest.approx(total / count, rel=1e-12)
+    assert s["mse_position_steady_m2"] == pytest.approx(steady / steady_count, rel=1e-12)
+    assert s["final_position_error_m"] == pytest.approx(worst, rel=1e-12)
+
+    def wrapped(a):
+        return (a + math.pi) % (2 * math.pi) - math.pi
+
+    att = [
+        wrapped(r.euler[k, i, a] - r.euler_desired[k, i, a])
+        for k in range(T.size) for i in range(N) for a in range(3)
+    ]  # fmt: skip
+    assert s["mse_attitude_rad2"] == pytest.approx(sum(x * x for x in att) / len(att), rel=1e-12)
+
+
+def test_attitude_errors_wrap_the_short_way() -> None:
+    r = _result(_error([0.0] * 6))
+    r.series["euler"][...] = np.deg2rad(179.0)
+    r.series["euler_desired"][...] = np.deg2rad(-179.0)
+    assert summarize(r)["mse_attitude_rad2"] == pytest.approx(np.deg2rad(2.0) ** 2, rel=1e-9)
+
+
+def test_mean_thrust_leaves_out_the_row_before_the_first_step() -> None:
+    """At t = 0 no rotor has acted yet (ideal rotors report 0 N): that row is not a thrust."""
+    r = _result(_error([0.0] * 6))
+    thrust = r.series["rotor_thrust"]
+    thrust[0] = 0.0
+    thrust[1:] = 2.5  # four rotors: 10 N per drone
+    thrust[3, 1] = [1.0, 2.0, 3.0, 4.0]  # 10 N as well, unevenly
+    thrust[4, 0] = 3.0  # 12 N
+    values = [sum(thrust[k, i]) for k in range(1, T.size) for i in range(N)]
+    assert summarize(r)["mean_thrust_n"] == pytest.approx(sum(values) / len(values), rel=1e-12)
+
+
+def test_observer_error_and_network_output() -> None:
+    r = _result(_error([0.0] * 6))
+    s = summarize(r)
+    late = [k for k, t in enumerate(T) if t >= 3.0]
+    dt, dh = r.series["d_true_position"], r.series["d_hat_position"]
+    err = max(abs(dh[k, i, a] - dt[k, i, a]) for k in late for i in range(N) for a in range(3))
+    amp = max(abs(dt[k, i, a]) for k in late for i in range(N) for a in range(3))
+    assert s["observer_error_position"] == pytest.approx(err / amp, rel=1e-12)
+    nn = r.series["network_position"]
+    assert s["network_output_max"]["position_ms2"] == pytest.approx(np.abs(nn).max())
+    assert s["max_funnel_ratio"] == pytest.approx(float(np.abs(r.series["iota"]).max()))
+
+
+def test_a_minimum_exactly_at_the_safety_distance_is_unsafe() -> None:
+    """The paper's condition is ``distance > d``: touching the line is not safe."""
+    at = _result(_error([0.0] * 6), min_distance=np.array([0.5]))
+    above = _result(_error([0.0] * 6), min_distance=np.array([0.5000001]))
+    assert summarize(at)["safe"] is False
+    assert summarize(above)["safe"] is True
+
+
+@pytest.mark.parametrize(
+    ("status", "events", "safe"),
+    [
+        ("completed", [], True),
+        ("completed", [SafetyEvent("contact", 1.0, (0, 1))], False),
+        ("completed", [SafetyEvent("funnel_breach", 1.0, (0,), "x", 1.0)], False),
+        ("stopped_on_breach", [SafetyEvent("funnel_breach", 1.0, (0,), "x", 1.0)], False),
+        ("diverged", [], False),
+        ("interrupted", [], None),  # unknown: nothing unsafe happened before Ctrl-C
+        ("interrupted", [SafetyEvent("contact", 1.0, (0, 1))], False),
+    ],
+)
+def test_the_verdict(status, events, safe) -> None:
+    r = _result(_error([0.0] * 6), status=status, events=events)
+    s = summarize(r)
+    assert s["safe"] is safe
+    assert s["collisions"] == sum(e.kind == "contact" for e in events)
+    assert s["funnel_breaches"] == sum(e.kind == "funnel_breach" for e in events)
