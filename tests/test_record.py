@@ -116,6 +116,24 @@ def test_timeline_is_a_duration_at_the_logging_rate(run, store):
     np.testing.assert_allclose(t, result.t, atol=1e-9)
 
 
+def test_logged_rotations_are_the_drones_attitudes(run, store):
+    """The recorded quaternions are Rerun's xyzw of the run's wxyz ones: rotating the body x axis
+    with them gives the same world direction as the rotation matrix of the logged attitude."""
+    from ppfc_mj.rotation import quat_wxyz_to_matrix
+
+    result = run[0]
+    for i in range(result.n_drones):
+        _, values = _column(store, drone_path(i), "Transform3D:quaternion")
+        q = np.array([v[0] for v in values], dtype=float)  # (T, 4) x, y, z, w as logged
+        assert q.shape == (len(result.t), 4)
+        x, y, z, w = q.T
+        # Body x axis in the world frame, from the logged xyzw quaternion (independent formula).
+        nose = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], 1)
+        expected = quat_wxyz_to_matrix(result.quat_wxyz[:, i])[:, :, 0]
+        np.testing.assert_allclose(nose, expected, atol=1e-5)  # logged as float32
+        assert np.abs(result.euler[:, i]).max() > 0.05  # the attitudes really change
+
+
 def test_min_distance_from_logged_poses_matches_summary(run, store):
     result, out, _ = run
     summary_min = json.loads((out / "summary.json").read_text())["min_distance_m"]
