@@ -334,3 +334,31 @@ def test_default_output_folder_never_reuses_an_earlier_run(tmp_path):
     assert default_out_dir(tmp_path, "paper-1") == tmp_path / "paper-1"  # empty: usable
     (tmp_path / "paper-1" / "summary.json").write_text("{}")
     assert default_out_dir(tmp_path, "paper-1") == tmp_path / "paper-1-2"
+
+
+def test_a_contact_is_stamped_with_the_configuration_that_touches():
+    """MuJoCo finds a step's contacts on the configuration *before* it integrates: a contact
+    reported after the step from t to t + dt belongs to time t. Rebuilt from the logged poses
+    (every step logged), the drones touch at the event's time and not one step earlier."""
+    import mujoco
+
+    from ppfc_mj import load_scenario, simulate
+    from ppfc_mj.sim.parts import make_scene
+
+    s = load_scenario(FAIL_DIR / "collision_course.yaml", ["logging.rate=1000", "duration=1.0"])
+    result = simulate(s, progress=False)
+    contact = next(e for e in result.events if e.kind == "contact")
+    k = int(round(contact.time_s / s.physics.timestep))
+    assert result.t[k] == pytest.approx(contact.time_s)
+    scene = make_scene(result.spec)
+
+    def touching(row: int) -> bool:
+        scene.reset()
+        qpos = scene.data.qpos.reshape(result.n_drones, 7)
+        qpos[:, :3], qpos[:, 3:] = result.position[row], result.quat_wxyz[row]
+        mujoco.mj_forward(scene.model, scene.data)
+        drones = scene.geom_drone[scene.data.contact.geom[: scene.data.ncon]]
+        return bool(((drones >= 0).all(axis=1) & (drones[:, 0] != drones[:, 1])).any())
+
+    assert touching(k), f"no contact in the configuration at the event's time {contact.time_s}"
+    assert not touching(k - 1)

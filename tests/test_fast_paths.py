@@ -5,7 +5,7 @@ site actuators, on the shipped scenarios and on every feature the kernel impleme
 Tolerances: the two backends do the same floating-point operations element by element, but
 reductions (matrix products, network sums) may round differently in the last bit. Without
 contacts that stays at 1e-15 m. ``paper.yaml`` has its leader and follower 1 touch at
-t = 0.604 s, and MuJoCo's contact solver turns those last-bit differences into about 3e-10 m
+t = 0.603 s, and MuJoCo's contact solver turns those last-bit differences into about 3e-10 m
 (measured); hence 1e-9 m there. The wrench route sums the same rotor forces in another order
 (qfrc from one wrench per drone instead of one moment row per rotor): 1e-6 m, the issue's bound.
 """
@@ -79,7 +79,7 @@ def paper_numpy():
 
 
 def test_numba_reproduces_numpy_on_the_paper_scenario(paper_numpy, scenario_run):
-    """The whole 40 s: same events (the contact at 0.604 s), positions within 1e-9 m."""
+    """The whole 40 s: same events (the contact at 0.603 s), positions within 1e-9 m."""
     fast = scenario_run(SCENARIOS / "paper.yaml")  # the default backend
     assert fast.scenario.controller.backend == "numba"
     assert paper_numpy.scenario.controller.backend == "numpy"

@@ -94,8 +94,8 @@ def run(
             if step == n_steps:
                 break
             advance()
-            if data.ncon:
-                events.extend(contact_events(plant.drone_contacts(), in_contact, step * dt + dt))
+            if data.ncon:  # found by this mj_step on the configuration it started from: time t
+                events.extend(contact_events(plant.drone_contacts(), in_contact, step * dt))
             if track and step % block == 0:
                 if bar is not None:
                     bar.update(block)
