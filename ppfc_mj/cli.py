@@ -258,6 +258,8 @@ def _print_report(summary: dict, out: Path, recorded: bool) -> None:
     print(
         f"  a-priori certificate: {'holds' if cert['holds'] else 'does not hold'}: {cert['reason']}"
     )
+    for caveat in cert["premise"][1:]:
+        print(f"    (premise weakened: {caveat})")
     verdict = {True: "SAFE", False: "UNSAFE", None: "UNKNOWN (run did not finish)"}[summary["safe"]]
     print(f"  verdict: {verdict}")
     reasons = why_unsafe(summary)
@@ -296,6 +298,8 @@ def _validate(args: argparse.Namespace) -> int:
             f"at steady state (margin {p.margin_steady_m:.3f} m)"
         )
         print(f"  graph bound (H^-1): {'holds' if cert.holds else 'does not hold'}: {cert.reason}")
+        for line in cert.premise:
+            print(f"  premise: {line}")
     return EXIT_BAD_INPUT if failed else EXIT_SAFE
 
 

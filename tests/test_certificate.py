@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
 from ppfc_mj import parse_scenario
 from ppfc_mj.analysis.certificate import certify
 from ppfc_mj.build import build
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _two_drones(decay: float | list[float] = 1.0) -> dict:
@@ -52,3 +55,36 @@ def test_certificate_holds_when_the_funnel_is_small_enough():
     cert = certify(build(parse_scenario(data)))
     assert cert.holds and cert.graph.holds_from_s == 0.0
     assert cert.graph.margin_initial_m == pytest.approx(2.75 - 2 * math.sqrt(3) * 0.5)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "caveat"),
+    [
+        ([], None),
+        (["sensors.velocity_noise=0.01"], "sensors are noisy"),
+        (["controller.on_breach=continue"], "on_breach: continue"),
+        (["physics.control_rate=500"], "every 2 physics steps"),
+    ],
+)
+def test_the_certificate_states_its_premise(overrides, caveat):
+    """The bounds rest on the *true* errors staying in their funnels; the controller keeps the
+    *measured* ones there at its control instants. Where a scenario weakens that, it says so."""
+    from ppfc_mj import load_scenario
+
+    spec = build(load_scenario(ROOT / "scenarios" / "paper_safe.yaml", overrides))
+    premise = certify(spec).to_dict()["premise"]
+    assert "true formation error" in premise[0]
+    if caveat is None:
+        assert len(premise) == 1
+    else:
+        assert len(premise) == 2 and caveat in premise[1]
+
+
+def test_validate_prints_the_premise(capsys):
+    from ppfc_mj.cli import main
+
+    path = ROOT / "scenarios" / "paper_safe.yaml"
+    assert main(["validate", str(path), "--set", "sensors.position_noise=0.01"]) == 0
+    out = capsys.readouterr().out
+    assert "premise: both bounds assume every true formation error" in out
+    assert "premise: the sensors are noisy" in out

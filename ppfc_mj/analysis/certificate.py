@@ -38,12 +38,26 @@ class BoundReport:
     holds_from_s: float | None  # first time from which it holds for good; None = never
 
 
+PREMISE = (
+    "both bounds assume every true formation error stays inside its funnel for the whole run; "
+    "the controller keeps the funnel on the errors it measures, at its control instants"
+)
+
+
 @dataclass(frozen=True)
 class Certificate:
+    """Both bounds, and what they rest on (:attr:`premise`)."""
+
     paper: BoundReport
     graph: BoundReport
     safety_distance_m: float
     duration_s: float
+    caveats: tuple[str, ...] = ()  # where this scenario weakens the premise
+
+    @property
+    def premise(self) -> list[str]:
+        """The premise of both bounds, then this scenario's caveats."""
+        return [PREMISE, *self.caveats]
 
     @property
     def holds(self) -> bool:
@@ -69,6 +83,7 @@ class Certificate:
         return {
             "holds": self.holds,
             "reason": self.reason,
+            "premise": self.premise,
             "paper_condition": asdict(self.paper),
             "graph_bound": asdict(self.graph),
         }
@@ -110,7 +125,7 @@ def certify(spec: RunSpec) -> Certificate:
     pairs = list(zip(ii.tolist(), jj.tolist(), strict=True))
     if not pairs:
         nothing = BoundReport(True, True, float("inf"), float("inf"), (0, 0), 0.0)
-        return Certificate(nothing, nothing, d, s.duration)
+        return Certificate(nothing, nothing, d, s.duration, _caveats(spec))
     spacing = np.linalg.norm(h[ii] - h[jj], axis=1)
     hinv = topo.coupling_inv
     mix = np.abs(hinv[ii] - hinv[jj])  # (P, n)
@@ -142,4 +157,26 @@ def certify(spec: RunSpec) -> Certificate:
         graph=_report(graph_margin, pairs),
         safety_distance_m=d,
         duration_s=s.duration,
+        caveats=_caveats(spec),
     )
+
+
+def _caveats(spec: RunSpec) -> tuple[str, ...]:
+    """Where a scenario lets the true error leave its funnel although the controller holds it."""
+    s, out = spec.scenario, []
+    if spec.sensors.noisy:
+        out.append(
+            "the sensors are noisy: the funnel holds on measured errors, the true ones may lie "
+            "outside it by the measurement error"
+        )
+    if s.controller.on_breach == "continue":
+        out.append(
+            "on_breach: continue: after a breach the errors are outside their funnels and the "
+            "bounds say nothing from then on"
+        )
+    if spec.timing.every_ctrl > 1:
+        out.append(
+            f"the controller acts every {spec.timing.every_ctrl} physics steps: between its "
+            "instants the error is not checked"
+        )
+    return tuple(out)
