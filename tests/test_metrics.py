@@ -179,3 +179,23 @@ def test_the_verdict(status, events, safe) -> None:
     assert s["safe"] is safe
     assert s["collisions"] == sum(e.kind == "contact" for e in events)
     assert s["funnel_breaches"] == sum(e.kind == "funnel_breach" for e in events)
+
+
+def test_attitude_mse_against_the_commanded_angles() -> None:
+    r = _result(_error([0.0] * 6))
+    s = summarize(r)
+    cmd = r.series["euler_command"]
+    errs = [
+        (r.euler[k, i, a] - cmd[k, i, a] + math.pi) % (2 * math.pi) - math.pi
+        for k in range(T.size) for i in range(N) for a in range(3)
+    ]  # fmt: skip
+    assert s["mse_attitude_command_rad2"] == pytest.approx(
+        sum(e * e for e in errs) / len(errs), rel=1e-12
+    )
+    late = [
+        (r.euler[k, i, a] - cmd[k, i, a] + math.pi) % (2 * math.pi) - math.pi
+        for k in range(T.size) if T[k] >= 3.0 for i in range(N) for a in range(3)
+    ]  # fmt: skip
+    assert s["mse_attitude_command_steady_rad2"] == pytest.approx(
+        sum(e * e for e in late) / len(late), rel=1e-12
+    )

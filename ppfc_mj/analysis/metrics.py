@@ -3,7 +3,9 @@
 Definitions (also in ``docs/scenarios.md``):
 
 * ``mse_position_m2``: mean over drones, axes and logged samples of ``(X - X_d)^2``, whole run.
-* ``mse_attitude_rad2``: the same for ``Xi - Xi_d`` (desired = the command-filtered attitude).
+* ``mse_attitude_rad2``: the same for ``Xi - Xi_d`` (desired = the command-filtered attitude,
+  what the attitude law tracks); ``mse_attitude_command_rad2`` against the roll and pitch the
+  position law asks for, before the command filter (it adds the filter's lag).
 * ``*_steady``: the same from ``metrics.steady_after`` seconds on (the start-up transient
   dominates whole-run averages).
 * ``mean_thrust_n``: mean over drones and samples of the collective thrust actually produced
@@ -99,6 +101,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "mse_attitude_rad2": _f(np.nanmean(att_err**2)),
         "mse_position_steady_m2": _f(np.nanmean(pos_err[steady] ** 2)) if steady.any() else None,
         "mse_attitude_steady_rad2": _f(np.nanmean(att_err[steady] ** 2)) if steady.any() else None,
+        **_command_mse(result, steady),
         "final_position_error_m": _f(err_norm[steady].max()) if steady.any() else None,
         "mean_thrust_n": _f(np.nanmean(thrust)) if thrust.size else None,
         "convergence_time_s": convergence,
@@ -116,6 +119,19 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "events": [e.to_dict() for e in result.events],
     }
     return summary
+
+
+def _command_mse(result: RunResult, steady: np.ndarray) -> dict[str, float | None]:
+    """Attitude MSE against the commanded angles (before the command filter), where logged."""
+    if "euler_command" not in result.series:
+        return {}
+    err = _wrap(result.euler - result.euler_command)
+    return {
+        "mse_attitude_command_rad2": _f(np.nanmean(err**2)) if err.size else None,
+        "mse_attitude_command_steady_rad2": _f(np.nanmean(err[steady] ** 2))
+        if steady.any()
+        else None,
+    }
 
 
 def table3_rows(summary: dict[str, Any]) -> list[tuple[str, str, str, str]]:

@@ -69,6 +69,7 @@ class Field(IntEnum):
     XI_POS, DHAT_POS, XI_ATT, DHAT_ATT = 31, 32, 33, 34
     W_POS, W_ATT, PHI_POS, PHI_ATT, NN_POS, NN_ATT = 35, 36, 37, 38, 39, 40
     FILT_VALUE, FILT_RATE, FILT_ACCEL, EULER_DESIRED, S_POS, S_ATT, F2 = range(41, 48)
+    EULER_COMMAND = 48
 
 
 class IntField(IntEnum):
@@ -291,7 +292,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
     fv_, fr = fv2(cf, ci, Field.FILT_VALUE, 2), fv2(cf, ci, Field.FILT_RATE, 2)
     fa = fv2(cf, ci, Field.FILT_ACCEL, 2)
     euler_d, s_att = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.S_ATT, 3)
-    f2 = fv2(cf, ci, Field.F2, 3)
+    f2, command = fv2(cf, ci, Field.F2, 3), fv2(cf, ci, Field.EULER_COMMAND, 3)
     g, wn, zeta, dt = par[Param.GRAVITY], par[Param.FILT_WN], par[Param.FILT_ZETA], par[Param.DT]
     beta, width = par[Param.BETA_ATT], par[Param.WIDTH_ATT]
     first, norm = qp[IntParam.STARTED] == 0, qp[IntParam.NORM] != 0
@@ -302,6 +303,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
         uz = virtual_input(a_d[i, 2], coupled[i, 2] + direct[i, 2], nn_x[i, 2], d_x[i, 2], g, m)
         wrench[i, 0] = collective_thrust(ux, uy, uz, euler[i, 0], euler[i, 1], norm)
         phi_d, theta_d = desired_roll_pitch(ux, uy, uz, yaw_d[i, 0])
+        command[i, 0], command[i, 1], command[i, 2] = phi_d, theta_d, yaw_d[i, 0]
         if first:
             fv_[i, 0], fv_[i, 1] = phi_d, theta_d
             fr[i, 0] = fr[i, 1] = fa[i, 0] = fa[i, 1] = 0.0
@@ -368,6 +370,7 @@ COMPILED = CompiledController(
         "network_position": Field.NN_POS,
         "network_attitude": Field.NN_ATT,
         "euler_desired": Field.EULER_DESIRED,
+        "euler_command": Field.EULER_COMMAND,
     },
     breach=IntField.BREACH,
 )

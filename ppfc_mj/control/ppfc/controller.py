@@ -63,6 +63,7 @@ class Telemetry:
     network_position: np.ndarray  # m/s^2
     network_attitude: np.ndarray  # rad/s^2
     euler_desired: np.ndarray  # (phi_d, theta_d) filtered, psi_d; rad
+    euler_command: np.ndarray  # (phi_d, theta_d) as the position law asks, before the filter
 
     @classmethod
     def zeros(cls, n: int) -> Telemetry:
@@ -186,6 +187,7 @@ class PPFController(Controller):
                 roll_pitch, g.filter_frequency, g.filter_damping, self.dt
             )
         self.cmd_filter.update(roll_pitch)
+        tel.euler_command[:, :2], tel.euler_command[:, 2] = roll_pitch, desired.yaw
         euler_d = tel.euler_desired
         euler_d[:, :2], euler_d[:, 2] = self.cmd_filter.value, desired.yaw
         rate_d = np.column_stack([self.cmd_filter.rate, desired.yaw_rate])
