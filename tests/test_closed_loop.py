@@ -76,6 +76,8 @@ def test_paper_setting_min_distance_is_measured_not_assumed(paper):
         f"t = {s['min_distance_time_s']:.3f} s, contacts {s['collisions']}"
     )
     assert s["min_distance_pair"] == [0, 1]
+    assert s["min_distance_m"] < s["safety_distance_m"] == 0.25
+    assert s["collisions"] >= 1 and s["safe"] is False
     assert 0.5 < s["min_distance_time_s"] < 1.0
     # Recomputed from the logged poses (100 Hz) it can only be larger than the 1 kHz minimum.
     logged = np.linalg.norm(paper.position[:, 0] - paper.position[:, 1], axis=1).min()
@@ -93,18 +95,31 @@ def test_paper_safe_has_no_contact_and_keeps_the_safety_distance(paper_safe):
     assert s["funnel_breaches"] == 0
 
 
-def test_realistic_platform_no_breach_and_rotors_within_limits(scenario_run):
+def test_realistic_platform_no_breach_and_saturation_keeps_roll_pitch(scenario_run):
+    """With rotors in [0, 6] N the funnel still holds, and wherever the mixer saturates it
+    delivers the requested roll and pitch torques (when they fit the rotor range at all) and
+    gives up collective thrust and yaw instead: the policy the realistic platform relies on."""
+    from ppfc_mj.sim.parts import make_scene, mixer_for
+
     r = scenario_run(SCENARIOS / "realistic.yaml")
-    lo, hi = r.thrust_limits
-    cmd = r.rotor_command
-    print(
-        f"realistic.yaml: max |E|/rho = {np.abs(r.iota).max():.4f}, rotor commands in "
-        f"[{cmd.min():.3f}, {cmd.max():.3f}] N (limits [{lo.min():g}, {hi.max():g}])"
-    )
     assert r.status == "completed"
     assert np.abs(r.iota).max() < 1.0
-    assert np.all(cmd >= lo[None, :, None]) and np.all(cmd <= hi[None, :, None])
-    assert np.all(r.rotor_thrust <= hi[None, :, None] + 1e-9)
+    lo, hi = r.thrust_limits
+    mixer = mixer_for(make_scene(r.spec))
+    cmd, want = r.rotor_command[1:], r.wrench[1:]  # row 0 precedes the first command
+    got = np.einsum("nij,tnj->tni", mixer.allocation, cmd)  # M F: the wrench the commands give
+    at_limit = (np.isclose(cmd, lo[None, :, None]) | np.isclose(cmd, hi[None, :, None])).any(-1)
+    rp = np.einsum("nkj,tnj->tnk", mixer.inverse[:, :, 1:3], want[..., 1:3])  # F_rp
+    fits = (rp.max(-1) - rp.min(-1)) <= (hi - lo)[None, :] - 1e-9
+    check = at_limit & fits
+    print(
+        f"realistic.yaml: max |E|/rho = {np.abs(r.iota).max():.4f}; {check.sum()} saturated "
+        f"samples with feasible roll/pitch, max roll/pitch torque error "
+        f"{np.abs(got - want)[check][:, 1:3].max():.2e} N m"
+    )
+    assert check.sum() >= 10  # saturation really happens on this platform
+    np.testing.assert_allclose(got[check][:, 1:3], want[check][:, 1:3], atol=1e-9)
+    assert np.all(np.abs(got[check][:, 3]) <= np.abs(want[check][:, 3]) + 1e-9)  # yaw given up
 
 
 def test_estimators_reduce_position_error_at_least_3x(scenario_run, paper_safe):

@@ -120,23 +120,44 @@ def test_command_filter_rejects_too_fast_settings(wn_dt: float) -> None:
         CommandFilter(np.zeros(2), wn_dt / 1e-3, 1.0, 1e-3)
 
 
-@pytest.mark.parametrize("wn_dt", [0.5, 0.8, 0.85, 0.9, 0.95])
-def test_command_filter_accepted_settings_are_stable(wn_dt: float) -> None:
-    """Whatever the constructor accepts must not diverge.
+JURY_LIMIT = 2.0 * (np.sqrt(2.0) - 1.0)  # 0.828 for zeta = 1
 
-    Semi-implicit Euler for this filter has the step matrix ``[[1 - a^2, h (1 - 2 z a)],
-    [-wn a, 1 - 2 z a]]`` (``a = wn dt``); Jury's test gives stability iff
-    ``a < 2 (sqrt(1 + z^2) - z)``: 0.828 for ``z = 1``, not 1.
-    """
-    dt = 1e-3
-    try:
-        f = CommandFilter(np.zeros(1), wn_dt / dt, 1.0, dt)
-    except ValueError:
-        return  # rejecting it is fine
+
+def _filter_response(wn_dt: float, steps: int = 2000) -> float:
+    """The semi-implicit scheme itself (the filter law, no constructor check) on a unit step:
+    the largest ``|value - 1|`` over the last 100 steps."""
+    from ppfc_mj.control.laws.command_filter import filter_step
+
+    dt, value, rate, tail = 1e-3, 0.0, 0.0, []
     with np.errstate(all="ignore"):
-        for _ in range(2000):
-            f.update(np.ones(1))
-    assert np.all(np.isfinite(f.value)) and abs(f.value[0] - 1.0) < 1e-6
+        for k in range(steps):
+            value, rate, _ = filter_step(value, rate, 1.0, wn_dt / dt, 1.0, dt)
+            if k >= steps - 100:
+                tail.append(abs(value - 1.0))
+    return float(np.nanmax(tail)) if np.all(np.isfinite(tail)) else np.inf
+
+
+@pytest.mark.parametrize("wn_dt", [0.5, 0.8, 0.82])
+def test_command_filter_accepted_settings_are_stable(wn_dt: float) -> None:
+    """Semi-implicit Euler for this filter has the step matrix ``[[1 - a^2, h (1 - 2 z a)],
+    [-wn a, 1 - 2 z a]]`` (``a = wn dt``); Jury's test gives stability iff
+    ``a < 2 (sqrt(1 + z^2) - z)``: 0.828 for ``z = 1``, not 1. Below it the constructor
+    accepts and the filter settles."""
+    dt = 1e-3
+    f = CommandFilter(np.zeros(1), wn_dt / dt, 1.0, dt)
+    for _ in range(2000):
+        f.update(np.ones(1))
+    assert abs(f.value[0] - 1.0) < 1e-6
+    assert _filter_response(wn_dt) < 1e-6
+
+
+@pytest.mark.parametrize("wn_dt", [0.84, 0.9, 0.95])
+def test_command_filter_is_refused_where_the_scheme_diverges(wn_dt: float) -> None:
+    """Just above Jury's limit the scheme itself diverges, and the constructor refuses it."""
+    assert wn_dt > JURY_LIMIT
+    assert _filter_response(wn_dt) > 1.0
+    with pytest.raises(ValueError, match="wn\\*dt"):
+        CommandFilter(np.zeros(1), wn_dt / 1e-3, 1.0, 1e-3)
 
 
 # ----------------------------------------------------------------------------- position law
@@ -172,7 +193,10 @@ def test_paper_thrust_uses_measured_angles() -> None:
     assert u1[2] == pytest.approx(10.0 / 0.1)  # cos phi cos theta floored at 0.1
 
 
-def test_virtual_input_z_up_hover_and_formula() -> None:
+def test_virtual_input_makes_the_model_plant_accelerate_as_demanded() -> None:
+    """Plugged into the position model ``X_ddot = u_s / m + f1 + nn + D`` with the estimates
+    exact (``nn + D`` what the networks and the observer say), the virtual input gives
+    ``X_ddot = X_d_ddot + X_tilde_ddot_des``; at rest with no estimates it is ``m g`` upward."""
     rng = np.random.default_rng(42)
     n = 4
     mass = rng.uniform(0.5, 2.0, n)
@@ -182,7 +206,8 @@ def test_virtual_input_z_up_hover_and_formula() -> None:
     a_ref, acc, nn, dh = (rng.normal(size=(n, 3)) for _ in range(4))
     before = [a.copy() for a in (a_ref, acc, nn, dh)]
     u = virtual_input(a_ref, acc, nn, dh, G * E3, mass[:, None])
-    np.testing.assert_allclose(u / mass[:, None], a_ref + acc - nn - dh + G * E3, rtol=1e-13)
+    plant_accel = u / mass[:, None] + np.array([0.0, 0.0, -G]) + nn + dh
+    np.testing.assert_allclose(plant_accel, a_ref + acc, rtol=1e-12, atol=1e-12)
     for a, b in zip((a_ref, acc, nn, dh), before, strict=True):
         np.testing.assert_array_equal(a, b)  # inputs untouched
 
@@ -489,16 +514,18 @@ def test_attitude_torque_gives_the_target_sliding_dynamics() -> None:
         np.testing.assert_allclose(s_a_dot, target, rtol=1e-10, atol=1e-10)
 
 
-def test_gyroscopic_terms_formula() -> None:
+def test_gyroscopic_terms_are_the_rigid_bodys_at_level_attitude() -> None:
+    """At level attitude Euler rates are body rates, and Euler's equation without torque gives
+    ``omega_dot = -J^-1 (omega x J omega)``: the paper's ``f2`` must be exactly that there."""
     rng = np.random.default_rng(49)
     n = 6
     rates = rng.normal(size=(n, 3))
     inertia = rng.uniform(0.01, 2.0, (n, 3))
     f2 = gyroscopic_terms(rates, inertia)
     for i in range(n):
-        (pd, td, sd), (ix, iy, iz) = rates[i], inertia[i]
-        expected = [td * sd * (iy - iz) / ix, pd * sd * (iz - ix) / iy, pd * td * (ix - iy) / iz]
-        np.testing.assert_allclose(f2[i], expected, rtol=1e-13)
+        j = np.diag(inertia[i])
+        expected = -np.linalg.solve(j, np.cross(rates[i], j @ rates[i]))
+        np.testing.assert_allclose(f2[i], expected, rtol=1e-12, atol=1e-14)
     # A spherical body has no gyroscopic coupling.
     np.testing.assert_array_equal(gyroscopic_terms(rates, np.ones((n, 3))), 0.0)
     # Hand-checked: pure roll and yaw rates on a flat body.

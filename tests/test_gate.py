@@ -151,10 +151,18 @@ def test_why_unsafe_names_the_stop(scenario):
     assert why_unsafe(summary)[0] == "run stopped_on_breach: |E|/rho = 1.000 ... at t = 0.3 s"
 
 
-def test_paper_scenario_documents_its_measured_unsafety():
-    paper = load_scenario(SHIPPED_DIR / "paper.yaml")
-    assert paper.expect["safe"] is False
-    assert paper.expect["min_distance_m"].max == 0.25
+def test_paper_scenario_documents_its_measured_unsafety(scenario_run):
+    """paper.yaml says it is unsafe; its run is, for the documented reason (the leader and
+    follower 1 below 0.25 m and touching), and the gate accepts it only as documented."""
+    result = scenario_run(SHIPPED_DIR / "paper.yaml")
+    s = result.summary
+    assert result.scenario.expect["safe"] is False
+    assert s["status"] == "completed" and s["safe"] is False
+    assert s["min_distance_pair"] == [0, 1] and s["min_distance_m"] < 0.25
+    assert [e["drones"] for e in s["events"] if e["kind"] == "contact"] == [[0, 1]]
+    assert evaluate(result.scenario, s) == []
+    claims_safe = result.scenario.model_copy(update={"expect": {}})
+    assert any("expected safe" in f for f in evaluate(claims_safe, s))
 
 
 # ---------------------------------------------------------------- the a-priori certificate
