@@ -157,3 +157,19 @@ def test_summary_is_computed_from_the_arrays(paper_safe):
     mse = np.mean((paper_safe.position - paper_safe.desired_position) ** 2)
     assert s["mse_position_m2"] == pytest.approx(mse, rel=1e-12)
     assert s["min_distance_m"] == pytest.approx(paper_safe.min_distance.min())
+
+
+def test_a_slow_control_rate_runs_where_plain_euler_diverged():
+    """paper_safe with the controller at 100 Hz (observer gain 250: K dt = 2.5, where plain
+    Euler diverged at t = 0.12 s): the pole-matched observer keeps the run whole and safe."""
+    from ppfc_mj import load_scenario, simulate
+
+    s = load_scenario(SCENARIOS / "paper_safe.yaml", ["physics.control_rate=100"])
+    r = simulate(s, progress=False)
+    print(
+        f"paper_safe at 100 Hz: {r.status}, max |E|/rho = {np.abs(r.iota).max():.3f}, "
+        f"min distance {r.summary['min_distance_m']:.4f} m"
+    )
+    assert r.status == "completed" and r.summary["safe"] is True
+    late = r.t >= 5.0
+    assert np.linalg.norm(r.position - r.desired_position, axis=2)[late].max() < 0.1

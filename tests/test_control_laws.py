@@ -421,9 +421,15 @@ def test_controller_with_observer_rejects_the_disturbance() -> None:
     # E = H X~ throughout (telemetry is the formation error of the measured states).
     np.testing.assert_allclose(log["E"], topo.formation_error(log["x_tilde"]), atol=1e-12)
     late = log["t"] >= 2.0
-    # The observer tracks the plant's disturbance as a first-order lag: about amp / K_o.
+    # The sampled observer follows the disturbance as the discrete first-order filter
+    # d_{k+1} = a d_k + (1 - a) D(t_k), a = exp(-K dt): on D = amp sin(t) its error amplitude
+    # is amp |(1 - a) z^-1 / (1 - a z^-1) - 1| at z = exp(j dt), about amp dt / (1 - a).
+    a = np.exp(-250.0 * dt)
+    z_inv = np.exp(-1j * dt)
+    theory = amp * abs((1 - a) * z_inv / (1 - a * z_inv) - 1)
     obs_err = np.abs(log["d"][late] - log["d_hat"][late]).max()
-    assert obs_err < 1.2 * amp / 250.0
+    print(f"observer error {obs_err:.4e}, theory {theory:.4e}")
+    assert obs_err < 1.05 * theory
     # With the disturbance compensated the formation converges far inside the funnel.
     assert np.abs(log["x_tilde"][-1]).max() < 1e-3
     assert np.abs(log["E"][late]).max() < 0.05 * log["rho"][-1].min()

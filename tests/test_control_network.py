@@ -112,3 +112,21 @@ def test_enabled_network_does_learn() -> None:
     net.update(np.ones((2, 3)), 1e-2)
     assert np.all(net.weights > 0)
     assert np.all(net.evaluate(z) > 0)
+
+
+@pytest.mark.parametrize("leak_dt", [0.002, 0.5, 1.5, 3.0])
+def test_weights_follow_the_closed_form_for_a_held_signal(leak_dt: float) -> None:
+    """For a held input the adaptive law ``W_dot = gamma Phi g / L - Gamma W`` has the solution
+    ``W(t) = W_inf (1 - exp(-Gamma t))``; the update is exact at every step, for every
+    ``Gamma dt`` (explicit Euler oscillates beyond 1 and diverges beyond 2)."""
+    dt = 1e-3
+    leakage = leak_dt / dt
+    net = RBFNetwork(1, n_nodes=3, span=1.0, width=1.0, scale=2.0, gamma=4.0, leakage=leakage)
+    z = np.array([[0.2, -0.1, 0.4]])
+    signal = np.array([[0.5, -1.0, 2.0]])
+    net.evaluate(z)
+    w_inf = 4.0 * net.phi[:, :, None] * (signal / 2.0)[:, None, :] / leakage
+    for k in range(1, 40):
+        net.update(signal, dt)
+        expected = w_inf * (1.0 - np.exp(-leakage * k * dt))
+        np.testing.assert_allclose(net.weights, expected, rtol=1e-10, atol=1e-15)

@@ -107,3 +107,40 @@ def test_gain_broadcast_and_estimate_formula() -> None:
     np.testing.assert_allclose(obs.xi, 0.1 * (1.0 + gain * 0.5), rtol=1e-15)
     scalar = DisturbanceObserver(7.0, rate0)
     np.testing.assert_array_equal(scalar.gain, np.full((2, 3), 7.0))
+
+
+@pytest.mark.parametrize("gain_dt", [0.25, 1.5, 2.5, 10.0])
+def test_sampled_observer_has_the_continuous_pole_at_any_rate(gain_dt: float) -> None:
+    """On a plant sampled every ``dt`` (``v += dt (a + D)``, exact for constant ``a``, ``D``) the
+    estimation error shrinks by ``exp(-K dt)`` per step, the continuous observer's pole, and
+    the estimate converges to ``D`` without bias, also where explicit Euler with ``K`` itself
+    diverges (``K dt >= 2``)."""
+    dt = 1e-3
+    gain = gain_dt / dt
+    d_true, a = np.array([[0.3, -0.2, 0.1]]), np.array([[1.7, 0.4, -9.8]])
+    v = np.zeros((1, 3))
+    obs = DisturbanceObserver(gain, v, dt=dt)
+    errors = []
+    for _ in range(200):
+        d_hat = obs.estimate(v).copy()
+        errors.append(np.abs(d_hat - d_true).max())
+        obs.update(a, dt)
+        v = v + dt * (a + d_true)
+    e = np.array(errors)
+    above = np.flatnonzero(e[1:] > 1e-9 * e[0])  # before rounding takes over
+    assert above.size >= 1
+    np.testing.assert_allclose(e[above + 1] / e[above], np.exp(-gain_dt), rtol=1e-5)
+    assert e[-1] < 1e-9
+
+
+def test_plain_euler_with_the_continuous_gain_diverges_beyond_two() -> None:
+    """Why the discrete gain: the same sampled loop with ``K`` as given (no ``dt``) diverges."""
+    dt, gain = 1e-3, 2500.0
+    v = np.zeros((1, 3))
+    obs = DisturbanceObserver(gain, v)
+    with np.errstate(all="ignore"):
+        for _ in range(200):
+            obs.estimate(v)
+            obs.update(np.zeros((1, 3)), dt)
+            v = v + dt * 0.3
+    assert not np.all(np.abs(obs.d_hat) < 10.0)

@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ppfc_mj.lawkit import law
+from ppfc_mj.lawkit import law, where
 
-__all__ = ["rbf_basis", "rbf_weight_step", "RBFNetwork"]
+__all__ = ["rbf_basis", "held_step", "rbf_weight_step", "RBFNetwork"]
 
 
 @law
@@ -34,10 +34,19 @@ def rbf_basis(z0, z1, z2, centre, width):
 
 
 @law
-def rbf_weight_step(weight, phi, signal, gamma, scale, leakage, dt):
-    """Paper's adaptive law, one explicit Euler step:
-    ``W += dt (gamma Phi (g / L) - Gamma W)``."""
-    return weight + dt * (gamma * phi * (signal / scale) - leakage * weight)
+def held_step(rate, dt):
+    """Step length that integrates ``x_dot = u - rate x`` exactly over ``dt`` for a held ``u``:
+    ``(1 - exp(-rate dt)) / rate`` (``dt`` for ``rate = 0``)."""
+    moving = rate * dt > 1e-12
+    return where(moving, -np.expm1(-rate * dt) / where(moving, rate, 1.0), dt)
+
+
+@law
+def rbf_weight_step(weight, phi, signal, gamma, scale, leakage, step):
+    """Paper's adaptive law over one control period, exact for the held ``Phi`` and ``g``:
+    ``W += h (gamma Phi (g / L) - Gamma W)`` with ``h = held_step(Gamma, dt)``, i.e.
+    ``W -> exp(-Gamma dt) W + h gamma Phi g / L``; stable for every ``Gamma dt``."""
+    return weight + step * (gamma * phi * (signal / scale) - leakage * weight)
 
 
 class RBFNetwork:
@@ -98,9 +107,9 @@ class RBFNetwork:
         )
 
     def update(self, signal: np.ndarray, dt: float) -> None:
-        """Advance the weights by ``dt`` (explicit Euler) with the learning signal ``(n, 3)``."""
+        """Advance the weights by ``dt`` with the learning signal ``(n, 3)`` held over it."""
         if self.enabled:
             self.weights = rbf_weight_step(
                 self.weights, self.phi[:, :, None], signal[:, None, :], self.gamma, self.scale,
-                self.leakage, dt,
+                self.leakage, held_step(self.leakage, dt),
             )  # fmt: skip

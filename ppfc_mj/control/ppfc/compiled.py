@@ -21,8 +21,9 @@ from ppfc_mj.control.laws.attitude import attitude_torque, gyroscopic, wrap_angl
 from ppfc_mj.control.laws.command_filter import filter_step
 from ppfc_mj.control.laws.coupling import csr, csr_matvec3, lu_factors, lu_solve3
 from ppfc_mj.control.laws.funnel import funnel_rates, funnel_value, transform_error
-from ppfc_mj.control.laws.network import rbf_basis, rbf_weight_step
+from ppfc_mj.control.laws.network import held_step, rbf_basis, rbf_weight_step
 from ppfc_mj.control.laws.observer import (
+    discrete_gain,
     observer_advance,
     observer_estimate,
     thrust_accel,
@@ -48,7 +49,7 @@ class Param(IntEnum):
     DT, GRAVITY, IOTA_MAX = 0, 1, 2
     BETA_POS, BETA_ATT, WIDTH_POS, WIDTH_ATT = 3, 4, 5, 6
     NET_SCALE, NET_GAMMA, NET_LEAK, NET_WIDTH_POS, NET_WIDTH_ATT = 7, 8, 9, 10, 11
-    FILT_WN, FILT_ZETA = 12, 13
+    FILT_WN, FILT_ZETA, NET_STEP = 12, 13, 14
 
 
 class IntParam(IntEnum):
@@ -141,6 +142,7 @@ def pack(ctrl) -> Layout:
     par[Param.NET_WIDTH_POS] = ctrl.net_position.width
     par[Param.NET_WIDTH_ATT] = ctrl.net_attitude.width
     par[Param.FILT_WN], par[Param.FILT_ZETA] = g.filter_frequency, g.filter_damping
+    par[Param.NET_STEP] = held_step(np.float64(net.leakage), ctrl.dt)
     qp[IntParam.N], qp[IntParam.J] = n, j
     qp[IntParam.OBS_ON], qp[IntParam.NET_ON] = g.observer_enabled, net.enabled
     qp[IntParam.NORM] = g.thrust_mode == "norm"
@@ -156,8 +158,8 @@ def pack(ctrl) -> Layout:
         (Field.DECAY, ctrl.funnel.decay),
         (Field.MASS, ctrl.mass),
         (Field.INERTIA, ctrl.inertia),
-        (Field.OBS_GAIN_POS, g.observer_gain_position),
-        (Field.OBS_GAIN_ATT, g.observer_gain_attitude),
+        (Field.OBS_GAIN_POS, discrete_gain(np.asarray(g.observer_gain_position), ctrl.dt)),
+        (Field.OBS_GAIN_ATT, discrete_gain(np.asarray(g.observer_gain_attitude), ctrl.dt)),
         (Field.CENTRES_POS, ctrl.net_position.centres),
         (Field.CENTRES_ATT, ctrl.net_attitude.centres),
     ):
@@ -344,6 +346,7 @@ def commit(applied, rot, cf, ci):
                 xi_a[i, k] = observer_advance(xi_a[i, k], a_a, d_a[i, k], dt)
     if qp[IntParam.NET_ON]:
         gamma, scale, leak = par[Param.NET_GAMMA], par[Param.NET_SCALE], par[Param.NET_LEAK]
+        step = par[Param.NET_STEP]
         for field_phi, field_s, field_w in ((Field.PHI_POS, Field.S_POS, Field.W_POS),
                                             (Field.PHI_ATT, Field.S_ATT, Field.W_ATT)):  # fmt: skip
             phi, signal = fv2(cf, ci, field_phi, nodes), fv2(cf, ci, field_s, 3)
@@ -352,7 +355,7 @@ def commit(applied, rot, cf, ci):
                 for j in range(nodes):
                     for k in range(3):
                         w[i, j, k] = rbf_weight_step(w[i, j, k], phi[i, j], signal[i, k], gamma,
-                                                     scale, leak, dt)  # fmt: skip
+                                                     scale, leak, step)  # fmt: skip
 
 
 COMPILED = CompiledController(

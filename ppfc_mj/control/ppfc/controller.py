@@ -170,10 +170,10 @@ class PPFController(Controller):
         nn_a = self.net_attitude.evaluate(meas.euler_rate)
         if self.obs_position is None:  # xi(0) = q_dot(0), D_hat(0) = 0
             self.obs_position = DisturbanceObserver(
-                g.observer_gain_position, meas.velocity, g.observer_enabled
+                g.observer_gain_position, meas.velocity, g.observer_enabled, self.dt
             )
             self.obs_attitude = DisturbanceObserver(
-                g.observer_gain_attitude, meas.euler_rate, g.observer_enabled
+                g.observer_gain_attitude, meas.euler_rate, g.observer_enabled, self.dt
             )
         d_x = self.obs_position.estimate(meas.velocity)
         d_a = self.obs_attitude.estimate(meas.euler_rate)
