@@ -551,3 +551,40 @@ def test_attitude_error_wraps_angles() -> None:
     assert np.all(e >= -np.pi) and np.all(e <= np.pi)
     k = (a - b - e) / (2 * np.pi)
     np.testing.assert_allclose(k, np.round(k), atol=1e-9)  # same angle modulo 2 pi
+
+
+def test_a_strong_downward_demand_keeps_the_attitude_flyable() -> None:
+    """Demanding 30 m/s^2 downward and a sideways pull: the desired attitude is taken from the
+    vertical thrust floored at the documented fraction of m g and tilts at the maximum, where
+    the raw inversion asked for a drone on its side; U1 stays the paper's u_z / (c_phi c_theta)
+    (downward for these ideal rotors)."""
+    n, shape = 4, (4, 3)
+    funnel = Funnel(np.full(shape, 3.0), np.full(shape, 0.2), np.full(shape, 1.0))
+    gains = PPFCGains(max_tilt_deg=60.0, min_vertical_thrust=0.2)
+    mass = np.array([1.0, 1.5, 0.8, 1.2])
+    ctrl = make_ppfc(paper_topology(), funnel, gains, mass, np.ones(shape))
+    zeros = np.zeros(shape)
+    accel = np.tile([4.0, 0.0, -30.0], (n, 1))
+    u1 = ctrl.compute(
+        0.0, measurement(zeros, zeros, zeros, zeros),
+        desired(zeros, zeros, accel, *np.zeros((3, n))),
+    )[:, 0]  # fmt: skip
+    command = ctrl.tel.euler_command
+    tilt = np.degrees(np.arccos(np.cos(command[:, 0]) * np.cos(command[:, 1])))
+    np.testing.assert_allclose(tilt, 60.0, atol=1e-9)
+    np.testing.assert_allclose(u1, mass * (G - 30.0), rtol=1e-12)  # paper thrust, level drones
+    np.testing.assert_allclose(command[:, 0], 0.0, atol=1e-12)  # the pull is along x: pitch
+    assert np.all(command[:, 1] > 0)
+
+
+def test_a_feasible_demand_is_left_alone() -> None:
+    from ppfc_mj.control.laws.position import limit_thrust_vector
+
+    rng = np.random.default_rng(51)
+    ux, uy = rng.normal(0, 2, 100), rng.normal(0, 2, 100)
+    uz = rng.uniform(5, 20, 100)
+    tan = np.tan(np.radians(75))
+    inside = np.hypot(ux, uy) < uz * tan
+    out = limit_thrust_vector(ux, uy, uz, 0.98, tan)
+    for a, b in zip(out, (ux, uy, uz), strict=True):
+        np.testing.assert_array_equal(np.asarray(a)[inside], b[inside])

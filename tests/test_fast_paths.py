@@ -79,14 +79,25 @@ def paper_numpy():
 
 
 def test_numba_reproduces_numpy_on_the_paper_scenario(paper_numpy, scenario_run):
-    """The whole 40 s: same events (the contact at 0.603 s), positions within 1e-9 m."""
+    """The whole 40 s: same events (the contact at 0.603 s), positions within 1e-9 m.
+
+    Up to the contact the two agree to rounding. In the contact the leader and follower 1 ask
+    for rotor forces of up to 70 kN (the paper's 1.25 kg m^2 airframe), and MuJoCo's contact
+    solver turns last-bit differences into 1.2e-8 of those scales (measured): the logged series
+    are compared at 1e-7 of their scale after it, 1e-12 before it."""
     fast = scenario_run(SCENARIOS / "paper.yaml")  # the default backend
+    ref = paper_numpy
     assert fast.scenario.controller.backend == "numba"
-    assert paper_numpy.scenario.controller.backend == "numpy"
-    err = np.abs(fast.position - paper_numpy.position).max()
+    assert ref.scenario.controller.backend == "numpy"
+    err = np.abs(fast.position - ref.position).max()
     print(f"paper.yaml, numba vs numpy: max position difference {err:.3g} m")
-    assert_same_run(paper_numpy, fast, position_tol=1e-9, rel_tol=1e-8)
+    assert_same_run(ref, fast, position_tol=1e-9, rel_tol=1e-7)
     assert [e.kind for e in fast.events] == ["contact"]
+    before = ref.t < ref.events[0].time_s
+    for name, a in ref.series.items():
+        scale = max(1.0, float(np.abs(a).max()))
+        b = fast.series[name]
+        np.testing.assert_allclose(b[before], a[before], rtol=0, atol=1e-12 * scale, err_msg=name)
 
 
 def test_numba_reproduces_numpy_without_contacts_to_rounding():
@@ -128,8 +139,9 @@ FEATURES = {
     ),
     "several disturbance terms": ("harsh_disturbance",),
     "breach, stop": ("paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4"),
-    "breaches, continue, divergence": (
+    "breaches, continue": (  # until just before the first contact (0.64 s)
         "paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4", "controller.on_breach=continue",
+        "duration=0.6",
     ),
 }  # fmt: skip
 
@@ -140,12 +152,20 @@ def test_numba_reproduces_numpy_feature_by_feature(case):
     overrides = ["duration=2", *overrides]
     ref = run(name, *overrides, "controller.backend=numpy")
     fast = run(name, *overrides)
-    # A diverging run amplifies the last-bit differences in its final rows.
-    assert_same_run(ref, fast, position_tol=1e-10, rel_tol=1e-6 if "diverg" in case else 1e-8)
+    assert_same_run(ref, fast, position_tol=1e-10, rel_tol=1e-8)
     if "stop" in case:
         assert fast.status == "stopped_on_breach"
-    if "divergence" in case:
-        assert fast.status == "diverged" and len(fast.events) > 2
+    if "continue" in case:
+        assert fast.status == "completed" and len(fast.events) >= 5
+
+
+def test_both_backends_stop_a_diverging_run_alike():
+    path = Path(__file__).resolve().parent / "scenarios_fail" / "diverging.yaml"
+    runs = [simulate(load_scenario(path, [f"controller.backend={b}"]), progress=False)
+            for b in ("numpy", "numba")]  # fmt: skip
+    ref, fast = runs
+    assert ref.status == fast.status == "diverged"
+    assert_same_run(ref, fast, position_tol=1e-10, rel_tol=1e-8)
 
 
 # --- the wrench route against the actuator route ---------------------------------------------

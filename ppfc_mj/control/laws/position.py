@@ -21,32 +21,37 @@ barrier (the paper's Lyapunov function ``V1 = S^T (r H)^-1 S / 2``).
 The virtual input is then (paper: ``u_is``)::
 
     u_s / m = X_d_ddot + X_tilde_ddot_des - f1 - nn - D_hat,      f1 = (0, 0, -g)
+
+A rotor thrust points along body +z, so not every direction of ``u_s`` can be flown: before the
+desired roll and pitch are taken from it, :func:`limit_thrust_vector` floors its vertical part
+at a fraction of ``m g`` (a strong downward demand would otherwise ask for a tilt near 90
+degrees, and ``u_z <= 0`` for none at all) and shortens its horizontal part so that the tilt
+stays below a maximum (``controller.min_vertical_thrust``, ``controller.max_tilt_deg``). The
+collective thrust keeps the paper's ``U1 = u_z / (cos phi cos theta)`` with the demanded ``u_z``
+(negative where the paper's ideal bidirectional rotors push down; limited rotors clip it).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ppfc_mj.lawkit import law
+from ppfc_mj.lawkit import law, where
 
 __all__ = [
     "MIN_TILT_COS",
-    "MIN_UZ",
     "sliding_variable",
     "sliding_feedback",
     "transform_compensation",
     "formation_accel_demand",
     "literal_accel_demand",
     "virtual_input",
+    "limit_thrust_vector",
     "collective_thrust",
     "desired_roll_pitch",
 ]
 
 MIN_TILT_COS = 0.1
 """Floor of ``cos(phi) cos(theta)`` in the paper's thrust ``U1 = u_z / (cos phi cos theta)``."""
-
-MIN_UZ = 1e-6
-"""Floor of ``u_z`` (N) in the desired roll/pitch, so a free-fall demand never divides by 0."""
 
 
 @law
@@ -88,6 +93,18 @@ def virtual_input(accel_ref, tracking_accel, network_out, d_hat, lift, mass):
 
 
 @law
+def limit_thrust_vector(ux, uy, uz, min_uz, max_tan):
+    """``u_s`` a rotor thrust can fly: ``u_z >= min_uz`` (a fraction of ``m g``, > 0), then the
+    horizontal part shortened to at most ``u_z tan(max_tilt)``, its direction kept."""
+    uz = np.maximum(uz, min_uz)
+    horizontal = np.sqrt(ux * ux + uy * uy)
+    limit = uz * max_tan
+    over = horizontal > limit
+    scale = where(over, limit / where(over, horizontal, 1.0), 1.0)
+    return ux * scale, uy * scale, uz
+
+
+@law
 def collective_thrust(ux, uy, uz, phi, theta, norm):
     """Collective thrust ``U1`` (N): the paper's ``u_z / (cos phi cos theta)`` with the measured
     angles (``cos phi cos theta`` floored at :data:`MIN_TILT_COS`), or ``|u_s|`` for ``norm``."""
@@ -99,9 +116,8 @@ def collective_thrust(ux, uy, uz, phi, theta, norm):
 @law
 def desired_roll_pitch(ux, uy, uz, psi_d):
     """Paper: ``theta_d = atan((u_x c_psi + u_y s_psi) / u_z)``,
-    ``phi_d = atan(c_theta_d (u_x s_psi - u_y c_psi) / u_z)`` (exact inversion of ZYX ``R e3``);
-    ``u_z`` floored at :data:`MIN_UZ`. Returns ``(phi_d, theta_d)``."""
-    uz = np.maximum(uz, MIN_UZ)
+    ``phi_d = atan(c_theta_d (u_x s_psi - u_y c_psi) / u_z)`` (exact inversion of ZYX ``R e3``)
+    for ``u_z > 0`` (:func:`limit_thrust_vector`). Returns ``(phi_d, theta_d)``."""
     c, s = np.cos(psi_d), np.sin(psi_d)
     theta_d = np.arctan((ux * c + uy * s) / uz)
     return np.arctan(np.cos(theta_d) * (ux * s - uy * c) / uz), theta_d

@@ -33,6 +33,7 @@ from ppfc_mj.control.laws.position import (
     collective_thrust,
     desired_roll_pitch,
     formation_accel_demand,
+    limit_thrust_vector,
     literal_accel_demand,
     sliding_variable,
     virtual_input,
@@ -49,7 +50,7 @@ class Param(IntEnum):
     DT, GRAVITY, IOTA_MAX = 0, 1, 2
     BETA_POS, BETA_ATT, WIDTH_POS, WIDTH_ATT = 3, 4, 5, 6
     NET_SCALE, NET_GAMMA, NET_LEAK, NET_WIDTH_POS, NET_WIDTH_ATT = 7, 8, 9, 10, 11
-    FILT_WN, FILT_ZETA, NET_STEP = 12, 13, 14
+    FILT_WN, FILT_ZETA, NET_STEP, MAX_TAN = 12, 13, 14, 15
 
 
 class IntParam(IntEnum):
@@ -70,7 +71,7 @@ class Field(IntEnum):
     XI_POS, DHAT_POS, XI_ATT, DHAT_ATT = 31, 32, 33, 34
     W_POS, W_ATT, PHI_POS, PHI_ATT, NN_POS, NN_ATT = 35, 36, 37, 38, 39, 40
     FILT_VALUE, FILT_RATE, FILT_ACCEL, EULER_DESIRED, S_POS, S_ATT, F2 = range(41, 48)
-    EULER_COMMAND = 48
+    EULER_COMMAND, MIN_UZ = 48, 49
 
 
 class IntField(IntEnum):
@@ -101,6 +102,7 @@ def pack(ctrl) -> Layout:
         {
             Field.PAR: (len(Param),),
             Field.MASS: (n,),
+            Field.MIN_UZ: (n,),
             Field.CENTRES_POS: (j,),
             Field.CENTRES_ATT: (j,),
             Field.H_VAL: (nnz["h"],),
@@ -143,6 +145,7 @@ def pack(ctrl) -> Layout:
     par[Param.NET_WIDTH_ATT] = ctrl.net_attitude.width
     par[Param.FILT_WN], par[Param.FILT_ZETA] = g.filter_frequency, g.filter_damping
     par[Param.NET_STEP] = held_step(np.float64(net.leakage), ctrl.dt)
+    par[Param.MAX_TAN] = ctrl.max_tan
     qp[IntParam.N], qp[IntParam.J] = n, j
     qp[IntParam.OBS_ON], qp[IntParam.NET_ON] = g.observer_enabled, net.enabled
     qp[IntParam.NORM] = g.thrust_mode == "norm"
@@ -157,6 +160,7 @@ def pack(ctrl) -> Layout:
         (Field.RHO_INF, ctrl.funnel.rho_inf),
         (Field.DECAY, ctrl.funnel.decay),
         (Field.MASS, ctrl.mass),
+        (Field.MIN_UZ, ctrl.min_uz),
         (Field.INERTIA, ctrl.inertia),
         (Field.OBS_GAIN_POS, discrete_gain(np.asarray(g.observer_gain_position), ctrl.dt)),
         (Field.OBS_GAIN_ATT, discrete_gain(np.asarray(g.observer_gain_attitude), ctrl.dt)),
@@ -298,12 +302,15 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
     g, wn, zeta, dt = par[Param.GRAVITY], par[Param.FILT_WN], par[Param.FILT_ZETA], par[Param.DT]
     beta, width = par[Param.BETA_ATT], par[Param.WIDTH_ATT]
     first, norm = qp[IntParam.STARTED] == 0, qp[IntParam.NORM] != 0
+    min_uz, max_tan = fv1(cf, ci, Field.MIN_UZ), par[Param.MAX_TAN]
     for i in range(n):
         m = mass[i]
         ux = virtual_input(a_d[i, 0], coupled[i, 0] + direct[i, 0], nn_x[i, 0], d_x[i, 0], 0.0, m)
         uy = virtual_input(a_d[i, 1], coupled[i, 1] + direct[i, 1], nn_x[i, 1], d_x[i, 1], 0.0, m)
         uz = virtual_input(a_d[i, 2], coupled[i, 2] + direct[i, 2], nn_x[i, 2], d_x[i, 2], g, m)
+        ux, uy, uz_flyable = limit_thrust_vector(ux, uy, uz, min_uz[i], max_tan)
         wrench[i, 0] = collective_thrust(ux, uy, uz, euler[i, 0], euler[i, 1], norm)
+        uz = uz_flyable
         phi_d, theta_d = desired_roll_pitch(ux, uy, uz, yaw_d[i, 0])
         command[i, 0], command[i, 1], command[i, 2] = phi_d, theta_d, yaw_d[i, 0]
         if first:

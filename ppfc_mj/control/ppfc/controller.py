@@ -40,6 +40,7 @@ from ppfc_mj.control.laws.position import (
     collective_thrust,
     desired_roll_pitch,
     formation_accel_demand,
+    limit_thrust_vector,
     literal_accel_demand,
     sliding_variable,
     virtual_input,
@@ -97,6 +98,8 @@ class PPFController(Controller):
         self.kp1, self.kp2 = np.asarray(g.kp1, float), np.asarray(g.kp2, float)
         self.ka1, self.ka2 = np.asarray(g.ka1, float), np.asarray(g.ka2, float)
         self.lift = np.array([0.0, 0.0, self.gravity])  # -f1
+        self.min_uz = g.min_vertical_thrust * self.mass * self.gravity  # (n,), N
+        self.max_tan = float(np.tan(np.radians(g.max_tilt_deg)))
         self.reset()
 
     @classmethod
@@ -116,6 +119,7 @@ class PPFController(Controller):
             filter_damping=c["command_filter"]["damping"],
             thrust_mode=c["thrust_mode"], coupling=c["coupling"],
             position_law=c["position_law"], breach_clamp=c["breach_clamp"],
+            max_tilt_deg=c["max_tilt_deg"], min_vertical_thrust=c["min_vertical_thrust"],
         )  # fmt: skip
 
     def reset(self) -> None:
@@ -178,8 +182,8 @@ class PPFController(Controller):
         d_x = self.obs_position.estimate(meas.velocity)
         d_a = self.obs_attitude.estimate(meas.euler_rate)
         u = virtual_input(desired.accel, tracking, nn_x, d_x, self.lift, self.mass[:, None])
-        ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
-        u1 = collective_thrust(ux, uy, uz, meas.euler[:, 0], meas.euler[:, 1],
+        ux, uy, uz = limit_thrust_vector(u[:, 0], u[:, 1], u[:, 2], self.min_uz, self.max_tan)
+        u1 = collective_thrust(ux, uy, u[:, 2], meas.euler[:, 0], meas.euler[:, 1],
                                g.thrust_mode == "norm")  # fmt: skip
         roll_pitch = np.stack(desired_roll_pitch(ux, uy, uz, desired.yaw), axis=1)
         if self.cmd_filter is None:

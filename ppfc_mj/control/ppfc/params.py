@@ -44,8 +44,16 @@ class PPFCGains:
     coupling: str = "inverse"  # "inverse" (H^-1, paper) or "distributed" (h_ii, neighbours)
     position_law: str = "normalized"  # or "literal" (see control/laws/position.py)
     breach_clamp: float = 0.999  # |iota| is clamped here after a breach so the law stays finite
+    max_tilt_deg: float = 75.0  # largest tilt of the thrust the position law may ask for
+    min_vertical_thrust: float = 0.1  # floor of u_z as a fraction of m g
 
     def __post_init__(self) -> None:
+        if not 0.0 < self.max_tilt_deg < 90.0:
+            raise ValueError(f"max_tilt_deg must be in (0, 90), got {self.max_tilt_deg}")
+        if not 0.0 < self.min_vertical_thrust <= 1.0:
+            raise ValueError(
+                f"min_vertical_thrust must be in (0, 1], got {self.min_vertical_thrust}"
+            )
         for name, allowed in (
             ("thrust_mode", ("paper", "norm")),
             ("coupling", ("inverse", "distributed")),
