@@ -588,3 +588,29 @@ def test_a_feasible_demand_is_left_alone() -> None:
     out = limit_thrust_vector(ux, uy, uz, 0.98, tan)
     for a, b in zip(out, (ux, uy, uz), strict=True):
         np.testing.assert_array_equal(np.asarray(a)[inside], b[inside])
+
+
+@pytest.mark.parametrize("option", ["reference", "measured"])
+def test_roll_pitch_inversion_with_the_measured_or_the_reference_yaw(option) -> None:
+    """A drone 30 deg off its yaw reference and a horizontal demand: inverted with the measured
+    yaw, the desired roll and pitch point the thrust ``R(phi_d, theta_d, psi) e3`` along the
+    demanded force for the yaw the drone really has; with the reference yaw (the paper's form)
+    they point it elsewhere."""
+    n, shape = 4, (4, 3)
+    funnel = Funnel(np.full(shape, 3.0), np.full(shape, 0.2), np.full(shape, 1.0))
+    gains = PPFCGains(roll_pitch_yaw=option)
+    ctrl = make_ppfc(paper_topology(), funnel, gains, np.ones(n), np.ones(shape))
+    euler = np.zeros(shape)
+    euler[:, 2] = np.radians(30.0)  # measured yaw; the reference yaw is 0
+    zeros = np.zeros(shape)
+    accel = np.tile([2.0, -1.0, 0.0], (n, 1))
+    ctrl.compute(0.0, measurement(zeros, zeros, euler, zeros),
+                 desired(zeros, zeros, accel, *np.zeros((3, n))))  # fmt: skip
+    cmd = ctrl.tel.euler_command
+    thrust_dir = rotation_zyx(cmd[:, 0], cmd[:, 1], euler[:, 2])[:, :, 2]
+    demand = np.array([2.0, -1.0, G]) / np.linalg.norm([2.0, -1.0, G])
+    misalignment = np.degrees(np.arcsin(np.linalg.norm(np.cross(thrust_dir, demand), axis=1)))
+    if option == "measured":
+        np.testing.assert_allclose(misalignment, 0.0, atol=1e-9)
+    else:
+        assert np.all(misalignment > 3.0)

@@ -258,6 +258,7 @@ class PPFCConfig(_Strict):
     breach_clamp: Annotated[Float, Field(gt=0.5, lt=1.0)] = 0.999
     max_tilt_deg: Annotated[Float, Field(gt=0, lt=90)] = 75.0
     min_vertical_thrust: Annotated[Float, Field(gt=0, le=1)] = 0.1
+    roll_pitch_yaw: Literal["reference", "measured"] = "reference"
     backend: Literal["numba", "numpy"] = "numba"
 
     _axis = field_validator("kp1", "kp2", "ka1", "ka2", mode="before")(_per_axis)

@@ -56,7 +56,7 @@ class Param(IntEnum):
 class IntParam(IntEnum):
     """Scalars in ``IntField.PAR``."""
 
-    N, J, OBS_ON, NET_ON, NORM, DISTRIBUTED, LITERAL, STARTED = 0, 1, 2, 3, 4, 5, 6, 7
+    N, J, OBS_ON, NET_ON, NORM, DISTRIBUTED, LITERAL, STARTED, MEASURED_YAW = range(9)
 
 
 class Field(IntEnum):
@@ -151,6 +151,7 @@ def pack(ctrl) -> Layout:
     qp[IntParam.NORM] = g.thrust_mode == "norm"
     qp[IntParam.DISTRIBUTED] = g.coupling == "distributed"
     qp[IntParam.LITERAL] = g.position_law == "literal"
+    qp[IntParam.MEASURED_YAW] = g.roll_pitch_yaw == "measured"
     for field, value in (
         (Field.KP1, ctrl.kp1),
         (Field.KP2, ctrl.kp2),
@@ -303,6 +304,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
     beta, width = par[Param.BETA_ATT], par[Param.WIDTH_ATT]
     first, norm = qp[IntParam.STARTED] == 0, qp[IntParam.NORM] != 0
     min_uz, max_tan = fv1(cf, ci, Field.MIN_UZ), par[Param.MAX_TAN]
+    measured_yaw = qp[IntParam.MEASURED_YAW] != 0
     for i in range(n):
         m = mass[i]
         ux = virtual_input(a_d[i, 0], coupled[i, 0] + direct[i, 0], nn_x[i, 0], d_x[i, 0], 0.0, m)
@@ -311,7 +313,8 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
         ux, uy, uz_flyable = limit_thrust_vector(ux, uy, uz, min_uz[i], max_tan)
         wrench[i, 0] = collective_thrust(ux, uy, uz, euler[i, 0], euler[i, 1], norm)
         uz = uz_flyable
-        phi_d, theta_d = desired_roll_pitch(ux, uy, uz, yaw_d[i, 0])
+        psi = euler[i, 2] if measured_yaw else yaw_d[i, 0]
+        phi_d, theta_d = desired_roll_pitch(ux, uy, uz, psi)
         command[i, 0], command[i, 1], command[i, 2] = phi_d, theta_d, yaw_d[i, 0]
         if first:
             fv_[i, 0], fv_[i, 1] = phi_d, theta_d

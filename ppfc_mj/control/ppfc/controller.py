@@ -120,6 +120,7 @@ class PPFController(Controller):
             thrust_mode=c["thrust_mode"], coupling=c["coupling"],
             position_law=c["position_law"], breach_clamp=c["breach_clamp"],
             max_tilt_deg=c["max_tilt_deg"], min_vertical_thrust=c["min_vertical_thrust"],
+            roll_pitch_yaw=c["roll_pitch_yaw"],
         )  # fmt: skip
 
     def reset(self) -> None:
@@ -185,7 +186,8 @@ class PPFController(Controller):
         ux, uy, uz = limit_thrust_vector(u[:, 0], u[:, 1], u[:, 2], self.min_uz, self.max_tan)
         u1 = collective_thrust(ux, uy, u[:, 2], meas.euler[:, 0], meas.euler[:, 1],
                                g.thrust_mode == "norm")  # fmt: skip
-        roll_pitch = np.stack(desired_roll_pitch(ux, uy, uz, desired.yaw), axis=1)
+        psi = desired.yaw if g.roll_pitch_yaw == "reference" else meas.euler[:, 2]
+        roll_pitch = np.stack(desired_roll_pitch(ux, uy, uz, psi), axis=1)
         if self.cmd_filter is None:
             self.cmd_filter = CommandFilter(
                 roll_pitch, g.filter_frequency, g.filter_damping, self.dt

@@ -46,6 +46,8 @@ class PPFCGains:
     breach_clamp: float = 0.999  # |iota| is clamped here after a breach so the law stays finite
     max_tilt_deg: float = 75.0  # largest tilt of the thrust the position law may ask for
     min_vertical_thrust: float = 0.1  # floor of u_z as a fraction of m g
+    roll_pitch_yaw: str = "reference"  # yaw in the roll/pitch inversion: "reference" (paper)
+    # or "measured" (the drone's own yaw, which R e3 actually depends on)
 
     def __post_init__(self) -> None:
         if not 0.0 < self.max_tilt_deg < 90.0:
@@ -58,6 +60,7 @@ class PPFCGains:
             ("thrust_mode", ("paper", "norm")),
             ("coupling", ("inverse", "distributed")),
             ("position_law", ("normalized", "literal")),
+            ("roll_pitch_yaw", ("reference", "measured")),
         ):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
