@@ -614,3 +614,33 @@ def test_roll_pitch_inversion_with_the_measured_or_the_reference_yaw(option) -> 
         np.testing.assert_allclose(misalignment, 0.0, atol=1e-9)
     else:
         assert np.all(misalignment > 3.0)
+
+
+def test_rigid_body_torque_gives_the_demanded_euler_acceleration() -> None:
+    """Independent rigid-body dynamics (omega = T^-1 Xi_dot, Euler's equation with np.cross,
+    Xi_ddot = T omega_dot + T_dot omega with T_dot by central differences): the torque of the
+    rigid-body form produces exactly the demanded Euler-angle acceleration, and
+    rigid_body_euler_accel inverts it; the paper's I a does not, away from level attitude."""
+    from ppfc_mj.control.laws.attitude import rigid_body_euler_accel, rigid_body_torque
+    from ppfc_mj.rotation import euler_rate_matrix
+
+    rng = np.random.default_rng(52)
+    for _ in range(20):
+        xi = rng.uniform(-0.6, 0.6, 3)
+        xi_dot = rng.normal(0, 1.5, 3)
+        a = rng.normal(0, 5, 3)
+        inertia = rng.uniform(0.005, 2.0, 3)
+        tau = np.array(rigid_body_torque(*a, xi[0], xi[1], *xi_dot, *inertia))
+        t = euler_rate_matrix(xi)
+        omega = np.linalg.solve(t, xi_dot)
+        j = np.diag(inertia)
+        omega_dot = np.linalg.solve(j, tau - np.cross(omega, j @ omega))
+        h = 1e-6
+        t_dot = (euler_rate_matrix(xi + h * xi_dot) - euler_rate_matrix(xi - h * xi_dot)) / (2 * h)
+        xi_ddot = t @ omega_dot + t_dot @ omega
+        np.testing.assert_allclose(xi_ddot, a, rtol=1e-6, atol=1e-6)
+        back = rigid_body_euler_accel(*tau, xi[0], xi[1], *xi_dot, *inertia)
+        np.testing.assert_allclose(back, a, rtol=1e-10, atol=1e-10)
+        paper = inertia * a  # the paper's torque for the same demand
+        paper_dot = t @ np.linalg.solve(j, paper - np.cross(omega, j @ omega)) + t_dot @ omega
+        assert np.abs(paper_dot - a).max() > 1e-3

@@ -210,16 +210,20 @@ def test_nan_inf_and_runaway_states_are_divergence():
     ok = np.zeros((2, 3))
 
     def state(position=ok, velocity=ok):
-        return SimpleNamespace(position=position, velocity=velocity)
+        return SimpleNamespace(
+            position=position, velocity=velocity, rotation=np.tile(np.eye(3), (2, 1, 1))
+        )
 
-    assert _divergence(data, state()) == ""
+    assert _divergence(data, state()) == ("", ())
     assert _divergence(data, state(position=np.array([[0, 0, np.nan], [0, 0, 0]]))) == (
-        "NaN or inf in the drone state"
+        "NaN or inf in the drone state",
+        (0,),
     )
-    assert _divergence(data, state(velocity=np.array([[0, np.inf, 0], [0, 0, 0]]))) == (
-        "NaN or inf in the drone state"
+    assert _divergence(data, state(velocity=np.array([[0, 0, 0], [0, np.inf, 0]]))) == (
+        "NaN or inf in the drone state",
+        (1,),
     )
-    assert "more than" in _divergence(data, state(position=np.full((2, 3), 2e4)))
+    assert "more than" in _divergence(data, state(position=np.full((2, 3), 2e4)))[0]
 
 
 # ---------------------------------------------------------------- Ctrl-C
@@ -362,3 +366,39 @@ def test_a_contact_is_stamped_with_the_configuration_that_touches():
 
     assert touching(k), f"no contact in the configuration at the event's time {contact.time_s}"
     assert not touching(k - 1)
+
+
+def test_a_drone_pitched_to_the_euler_singularity_ends_the_run_by_name(tmp_path):
+    """Rotors in [0, 6] N against a 2 N m pitch torque: the drone tumbles. Near 90 deg of pitch
+    its Euler angles are singular; both backends end the run there as diverged, naming the drone
+    and the time, instead of flying on with wrenches of 1e7 (what happened before)."""
+    from ppfc_mj import load_scenario, simulate
+    from ppfc_mj.world.plant import SINGULAR_PITCH_DEG
+
+    data = {
+        "name": "tumble",
+        "duration": 3.0,
+        "platform": {"inertia": [0.0075, 0.0075, 0.013], "thrust_min": 0.0, "thrust_max": 6.0},
+        "truth": {"force": [], "torque": [
+            {"amplitude": [0.0, 2.0, 0.0], "frequency": 0.0, "phase": 1.5707963}]},
+        "reference": {"path": {"kind": "hover", "position": [0, 0, 5]},
+                      "yaw": {"kind": "constant", "value": 0.0}},
+        "drones": [{"position": [0, 0, 5]}, {"position": [-1, 0, 5], "offset": [-1, 0, 0]}],
+        "topology": {"pinning": [1, 1]},
+        "controller": {"on_breach": "continue"},
+    }  # fmt: skip
+    path = tmp_path / "tumble.yaml"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    runs = {b: simulate(load_scenario(path, [f"controller.backend={b}"]), progress=False)
+            for b in ("numpy", "numba")}  # fmt: skip
+    for r in runs.values():
+        assert r.status == "diverged", r.status
+        assert re.fullmatch(
+            rf"drone\d pitched to \d+\.\d deg, where its Euler angles are singular .* at t = {T} s",
+            r.reason,
+        ), r.reason
+        event = r.events[-1]
+        assert event.kind == "diverged" and event.drones == (0, 1) and 0.1 < event.time_s < 0.5
+        pitch = np.degrees(np.abs(r.euler[-1, 0, 1]))
+        assert pitch < SINGULAR_PITCH_DEG + 5 and np.isfinite(r.wrench).all()
+    assert runs["numpy"].reason == runs["numba"].reason

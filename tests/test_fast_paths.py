@@ -134,6 +134,10 @@ FEATURES = {
         "controller.thrust_mode=norm", "logging.rate=1000",
     ),
     "line reference, chain graph of 8": ("v_formation_8",),
+    "rigid-body attitude model, measured yaw, tilt limit": (
+        "realistic", "controller.attitude_model=rigid_body",
+        "controller.roll_pitch_yaw=measured", "controller.max_tilt_deg=20",
+    ),
     "hover, estimators off": (
         "ablation_no_estimators", "reference.path={kind: hover, position: [1, 1, 1]}",
     ),

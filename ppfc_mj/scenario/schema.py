@@ -259,6 +259,7 @@ class PPFCConfig(_Strict):
     max_tilt_deg: Annotated[Float, Field(gt=0, lt=90)] = 75.0
     min_vertical_thrust: Annotated[Float, Field(gt=0, le=1)] = 0.1
     roll_pitch_yaw: Literal["reference", "measured"] = "reference"
+    attitude_model: Literal["paper", "rigid_body"] = "paper"
     backend: Literal["numba", "numpy"] = "numba"
 
     _axis = field_validator("kp1", "kp2", "ka1", "ka2", mode="before")(_per_axis)

@@ -16,7 +16,7 @@ from ppfc_mj.jitkit import Layout, external
 from ppfc_mj.sim.kernel import BLOCK_START, N_PAR, ROW, Field, IntField, kernel_for
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import PLANT_SERIES, series_shapes
-from ppfc_mj.world.plant import DIVERGED_POSITION_M, DIVERGENCE_WARNINGS
+from ppfc_mj.world.plant import DIVERGED_POSITION_M, DIVERGENCE_WARNINGS, SINGULAR_PITCH_DEG
 
 __all__ = ["CompiledBackend"]
 
@@ -50,7 +50,7 @@ class CompiledBackend:
         floats = {field: n3 for field in Field}
         floats.update(
             {
-                Field.PAR: (2,),
+                Field.PAR: (3,),
                 Field.REF: ins["reference"],
                 Field.EXO: ins["exogenous"],
                 Field.NOISE: ins["noise"],
@@ -96,7 +96,7 @@ class CompiledBackend:
         self.inputs = Inputs(
             spec, plant.truth, rng, b.fv(Field.REF), b.fv(Field.EXO), b.fv(Field.NOISE)
         )
-        b.fv(Field.PAR)[:] = [tm.dt, DIVERGED_POSITION_M]
+        b.fv(Field.PAR)[:] = [tm.dt, DIVERGED_POSITION_M, np.sin(np.radians(SINGULAR_PITCH_DEG))]
         b.iv(IntField.PAR)[:] = [
             n,
             tm.n_steps,

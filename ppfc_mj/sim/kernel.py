@@ -64,7 +64,7 @@ IntField = IntEnum(  # int fields
     "WARN_IDS EXT",
     start=0,
 )
-_DT, _FAR = 0, 1  # Field.PAR
+_DT, _FAR, _SINGULAR = 0, 1, 2  # Field.PAR: step, runaway distance, sin of the singular pitch
 _N, _STEPS, _EVERY_CTRL, _EVERY_LOG, _START, _PER_DRONE, _NOISY, _WRENCH, _ROW, _STOP = range(10)
 _BLOCK = 10
 # The four measured channels, true and measured, are consecutive fields in the sensors' order.
@@ -133,18 +133,22 @@ def _distances(f, ix, t_seen, pair_log, log_now):
 
 @njit
 def _diverged(f, ix, warnings):
-    """Plant.divergence: an unstable-simulation warning, a non-finite or a runaway state."""
+    """Plant.divergence: an unstable-simulation warning, a non-finite or a runaway state, or a
+    drone pitched to where its Euler angles are singular."""
     stride = iv2(ix, IntField.EXT, 3)[_WARN, 2]
     for w in iv1(ix, IntField.WARN_IDS):
         if warnings[w * stride]:
             return True
     pos, vel, far = fv2(f, ix, Field.POSITION, 3), fv2(f, ix, Field.VELOCITY, 3), 0.0
+    rot, par = fv3(f, ix, Field.ROTATION, 3, 3), fv1(f, ix, Field.PAR)
     for i in range(pos.shape[0]):
         for c in range(3):
             if not (np.isfinite(pos[i, c]) and np.isfinite(vel[i, c])):
                 return True
             far = max(far, abs(pos[i, c]))
-    return far > fv1(f, ix, Field.PAR)[_FAR]
+        if abs(rot[i, 2, 0]) > par[_SINGULAR]:  # R20 = -sin(theta)
+            return True
+    return far > par[_FAR]
 
 
 @njit

@@ -78,12 +78,12 @@ def run(
                         step -= 1
                         t = step * dt + dt
                         plant.read()
-                        why = plant.divergence()
+                        why, who = plant.divergence()
                     else:
-                        bad = np.flatnonzero(~np.isfinite(backend.thrusts).all(axis=1)).tolist()
-                        why = f"non-finite rotor thrust commanded for drones {bad}"
+                        who = tuple(np.flatnonzero(~np.isfinite(backend.thrusts).all(axis=1)))
+                        why = f"non-finite rotor thrust commanded for drones {list(who)}"
                     status, reason = "diverged", f"{why} at t = {t:.3f} s"
-                    events.append(SafetyEvent("diverged", t, (), detail=why))
+                    events.append(SafetyEvent("diverged", t, tuple(map(int, who)), detail=why))
                     break
                 if code & Code.NEW_BREACH:
                     events.extend(breach_events(backend.new_breach, backend.iota, t))

@@ -77,7 +77,7 @@ class NumpyStep:
         t = k * tm.dt
         log_now = k % tm.every_log == 0
         self._track_distances(state, 0.0 if k == 0 else (k - 1) * tm.dt + tm.dt, log_now)
-        if k > 0 and plant.divergence():
+        if k > 0 and plant.divergence()[0]:
             return Code.DIVERGED
         code = 0
         if k % tm.every_ctrl == 0 and k < tm.n_steps:

@@ -37,7 +37,13 @@ from ppfc_mj.world.rotors import clamp, rotor_sum
 from ppfc_mj.world.scene import Scene
 from ppfc_mj.world.state import DroneState
 
-__all__ = ["Plant", "divergence_reason", "DIVERGENCE_WARNINGS", "DIVERGED_POSITION_M"]
+__all__ = [
+    "Plant",
+    "divergence_reason",
+    "DIVERGENCE_WARNINGS",
+    "DIVERGED_POSITION_M",
+    "SINGULAR_PITCH_DEG",
+]
 
 DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -49,6 +55,11 @@ DIVERGENCE_WARNINGS = (
 
 DIVERGED_POSITION_M = 1e4
 """A drone farther than this from the origin (m) means the run diverged."""
+
+SINGULAR_PITCH_DEG = 87.0
+"""A drone pitched beyond this (deg) is where its ZYX Euler angles are singular (``cos theta ->
+0``: the Euler rates, the paper's attitude model and the controller's inputs blow up); the run
+ends there, naming the drone, instead of flying on with meaningless numbers."""
 
 
 class Plant:
@@ -223,18 +234,35 @@ class Plant:
             return np.zeros((0, 2), dtype=np.intp)
         return np.unique(np.sort(drones[between], axis=1), axis=0)
 
-    def divergence(self) -> str:
-        """Why the simulation can no longer be trusted (from :attr:`state`), or ``""``."""
+    def divergence(self) -> tuple[str, tuple[int, ...]]:
+        """Why the simulation can no longer be trusted (from :attr:`state`) and the drones it
+        concerns, or ``("", ())``."""
         return divergence_reason(self.data, self.state)
 
 
-def divergence_reason(data: mujoco.MjData, state: DroneState) -> str:
-    """An unstable-simulation warning, a non-finite state or a runaway drone, or ``""``."""
+def divergence_reason(data: mujoco.MjData, state: DroneState) -> tuple[str, tuple[int, ...]]:
+    """An unstable-simulation warning, a non-finite state, a runaway drone or one pitched to the
+    Euler angles' singularity (:data:`SINGULAR_PITCH_DEG`), and the drones concerned; or
+    ``("", ())``."""
     for w in DIVERGENCE_WARNINGS:
         if data.warning[w].number:
-            return f"MuJoCo warning {mujoco.mjtWarning(w).name} (simulation unstable)"
-    if not np.all(np.isfinite(state.position)) or not np.all(np.isfinite(state.velocity)):
-        return "NaN or inf in the drone state"
-    if np.abs(state.position).max() > DIVERGED_POSITION_M:
-        return f"a drone is more than {DIVERGED_POSITION_M:g} m away"
-    return ""
+            return f"MuJoCo warning {mujoco.mjtWarning(w).name} (simulation unstable)", ()
+    bad = ~(np.isfinite(state.position).all(axis=1) & np.isfinite(state.velocity).all(axis=1))
+    if bad.any():
+        return "NaN or inf in the drone state", tuple(np.flatnonzero(bad).tolist())
+    far = np.abs(state.position).max(axis=1) > DIVERGED_POSITION_M
+    if far.any():
+        return f"a drone is more than {DIVERGED_POSITION_M:g} m away", tuple(
+            np.flatnonzero(far).tolist()
+        )
+    sin_pitch = np.abs(state.rotation[:, 2, 0])
+    singular = sin_pitch > np.sin(np.radians(SINGULAR_PITCH_DEG))
+    if singular.any():
+        i = int(np.argmax(sin_pitch))
+        deg = np.degrees(np.arcsin(min(1.0, sin_pitch[i])))
+        return (
+            f"drone{i} pitched to {deg:.1f} deg, where its Euler angles are singular (beyond "
+            f"{SINGULAR_PITCH_DEG:g} deg the attitude law's inputs are meaningless)",
+            tuple(np.flatnonzero(singular).tolist()),
+        )
+    return "", ()

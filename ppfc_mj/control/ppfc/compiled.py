@@ -17,7 +17,13 @@ from enum import IntEnum
 import numpy as np
 
 from ppfc_mj.control.base import CompiledController
-from ppfc_mj.control.laws.attitude import attitude_torque, gyroscopic, wrap_angle
+from ppfc_mj.control.laws.attitude import (
+    attitude_accel,
+    gyroscopic,
+    rigid_body_euler_accel,
+    rigid_body_torque,
+    wrap_angle,
+)
 from ppfc_mj.control.laws.command_filter import filter_step
 from ppfc_mj.control.laws.coupling import csr, csr_matvec3, lu_factors, lu_solve3
 from ppfc_mj.control.laws.funnel import funnel_rates, funnel_value, transform_error
@@ -56,7 +62,7 @@ class Param(IntEnum):
 class IntParam(IntEnum):
     """Scalars in ``IntField.PAR``."""
 
-    N, J, OBS_ON, NET_ON, NORM, DISTRIBUTED, LITERAL, STARTED, MEASURED_YAW = range(9)
+    N, J, OBS_ON, NET_ON, NORM, DISTRIBUTED, LITERAL, STARTED, MEASURED_YAW, RIGID = range(10)
 
 
 class Field(IntEnum):
@@ -71,7 +77,7 @@ class Field(IntEnum):
     XI_POS, DHAT_POS, XI_ATT, DHAT_ATT = 31, 32, 33, 34
     W_POS, W_ATT, PHI_POS, PHI_ATT, NN_POS, NN_ATT = 35, 36, 37, 38, 39, 40
     FILT_VALUE, FILT_RATE, FILT_ACCEL, EULER_DESIRED, S_POS, S_ATT, F2 = range(41, 48)
-    EULER_COMMAND, MIN_UZ = 48, 49
+    EULER_COMMAND, MIN_UZ, ATT_ACCEL, SEEN_EULER, SEEN_RATE = 48, 49, 50, 51, 52
 
 
 class IntField(IntEnum):
@@ -152,6 +158,7 @@ def pack(ctrl) -> Layout:
     qp[IntParam.DISTRIBUTED] = g.coupling == "distributed"
     qp[IntParam.LITERAL] = g.position_law == "literal"
     qp[IntParam.MEASURED_YAW] = g.roll_pitch_yaw == "measured"
+    qp[IntParam.RIGID] = g.attitude_model == "rigid_body"
     for field, value in (
         (Field.KP1, ctrl.kp1),
         (Field.KP2, ctrl.kp2),
@@ -304,7 +311,9 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
     beta, width = par[Param.BETA_ATT], par[Param.WIDTH_ATT]
     first, norm = qp[IntParam.STARTED] == 0, qp[IntParam.NORM] != 0
     min_uz, max_tan = fv1(cf, ci, Field.MIN_UZ), par[Param.MAX_TAN]
-    measured_yaw = qp[IntParam.MEASURED_YAW] != 0
+    measured_yaw, rigid = qp[IntParam.MEASURED_YAW] != 0, qp[IntParam.RIGID] != 0
+    accel = fv2(cf, ci, Field.ATT_ACCEL, 3)
+    seen_euler, seen_rate = fv2(cf, ci, Field.SEEN_EULER, 3), fv2(cf, ci, Field.SEEN_RATE, 3)
     for i in range(n):
         m = mass[i]
         ux = virtual_input(a_d[i, 0], coupled[i, 0] + direct[i, 0], nn_x[i, 0], d_x[i, 0], 0.0, m)
@@ -322,16 +331,28 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
         fv_[i, 0], fr[i, 0], fa[i, 0] = filter_step(fv_[i, 0], fr[i, 0], phi_d, wn, zeta, dt)
         fv_[i, 1], fr[i, 1], fa[i, 1] = filter_step(fv_[i, 1], fr[i, 1], theta_d, wn, zeta, dt)
         euler_d[i, 0], euler_d[i, 1], euler_d[i, 2] = fv_[i, 0], fv_[i, 1], yaw_d[i, 0]
-        f2[i, 0], f2[i, 1], f2[i, 2] = gyroscopic(
-            rate[i, 0], rate[i, 1], rate[i, 2], inertia[i, 0], inertia[i, 1], inertia[i, 2]
-        )
+        if rigid:  # the rigid body has no f2: Euler's equation below
+            f2[i, 0] = f2[i, 1] = f2[i, 2] = 0.0
+        else:
+            f2[i, 0], f2[i, 1], f2[i, 2] = gyroscopic(
+                rate[i, 0], rate[i, 1], rate[i, 2], inertia[i, 0], inertia[i, 1], inertia[i, 2]
+            )
         for k in range(3):
             rate_d = fr[i, k] if k < 2 else yaw_d[i, 1]
             accel_d = fa[i, k] if k < 2 else yaw_d[i, 2]
-            wrench[i, 1 + k], s_att[i, k] = attitude_torque(
+            accel[i, k], s_att[i, k] = attitude_accel(
                 wrap_angle(euler[i, k] - euler_d[i, k]), rate[i, k] - rate_d, accel_d, f2[i, k],
-                nn_a[i, k], d_a[i, k], inertia[i, k], ka1[i, k], ka2[i, k], beta, width,
+                nn_a[i, k], d_a[i, k], ka1[i, k], ka2[i, k], beta, width,
             )  # fmt: skip
+            seen_euler[i, k], seen_rate[i, k] = euler[i, k], rate[i, k]
+        if rigid:
+            wrench[i, 1], wrench[i, 2], wrench[i, 3] = rigid_body_torque(
+                accel[i, 0], accel[i, 1], accel[i, 2], euler[i, 0], euler[i, 1], rate[i, 0],
+                rate[i, 1], rate[i, 2], inertia[i, 0], inertia[i, 1], inertia[i, 2],
+            )  # fmt: skip
+        else:
+            for k in range(3):  # attitude_torque: u_r = I a
+                wrench[i, 1 + k] = inertia[i, k] * accel[i, k]
     qp[IntParam.STARTED] = 1
 
 
@@ -347,12 +368,22 @@ def commit(applied, rot, cf, ci):
         xi_a, d_a = fv2(cf, ci, Field.XI_ATT, 3), fv2(cf, ci, Field.DHAT_ATT, 3)
         f2 = fv2(cf, ci, Field.F2, 3)
         g = par[Param.GRAVITY]
+        rigid, model = qp[IntParam.RIGID] != 0, fv2(cf, ci, Field.ATT_ACCEL, 3)
+        euler, rate = fv2(cf, ci, Field.SEEN_EULER, 3), fv2(cf, ci, Field.SEEN_RATE, 3)
         for i in range(n):
+            if rigid:  # Euler-angle acceleration of the applied torque on the rigid body
+                model[i, 0], model[i, 1], model[i, 2] = rigid_body_euler_accel(
+                    applied[i, 1], applied[i, 2], applied[i, 3], euler[i, 0], euler[i, 1],
+                    rate[i, 0], rate[i, 1], rate[i, 2], inertia[i, 0], inertia[i, 1], inertia[i, 2],
+                )  # fmt: skip
             for k in range(3):
                 fall = g if k == 2 else 0.0
                 a_x = thrust_accel(applied[i, 0], rot[i, k, 2], mass[i], fall, nn_x[i, k])
                 xi_x[i, k] = observer_advance(xi_x[i, k], a_x, d_x[i, k], dt)
-                a_a = torque_accel(applied[i, 1 + k], inertia[i, k], f2[i, k], nn_a[i, k])
+                if rigid:
+                    a_a = model[i, k] + nn_a[i, k]
+                else:
+                    a_a = torque_accel(applied[i, 1 + k], inertia[i, k], f2[i, k], nn_a[i, k])
                 xi_a[i, k] = observer_advance(xi_a[i, k], a_a, d_a[i, k], dt)
     if qp[IntParam.NET_ON]:
         gamma, scale, leak = par[Param.NET_GAMMA], par[Param.NET_SCALE], par[Param.NET_LEAK]

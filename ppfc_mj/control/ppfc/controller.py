@@ -31,7 +31,14 @@ from ppfc_mj.control.base import (
     Measurement,
     register_controller,
 )
-from ppfc_mj.control.laws.attitude import attitude_error, attitude_torque, gyroscopic_terms
+from ppfc_mj.control.laws.attitude import (
+    attitude_accel,
+    attitude_error,
+    attitude_torque,
+    gyroscopic_terms,
+    rigid_body_euler_accel,
+    rigid_body_torque,
+)
 from ppfc_mj.control.laws.command_filter import CommandFilter
 from ppfc_mj.control.laws.funnel import funnel_rates, funnel_value, transform_error
 from ppfc_mj.control.laws.network import RBFNetwork
@@ -120,7 +127,7 @@ class PPFController(Controller):
             thrust_mode=c["thrust_mode"], coupling=c["coupling"],
             position_law=c["position_law"], breach_clamp=c["breach_clamp"],
             max_tilt_deg=c["max_tilt_deg"], min_vertical_thrust=c["min_vertical_thrust"],
-            roll_pitch_yaw=c["roll_pitch_yaw"],
+            roll_pitch_yaw=c["roll_pitch_yaw"], attitude_model=c["attitude_model"],
         )  # fmt: skip
 
     def reset(self) -> None:
@@ -199,11 +206,20 @@ class PPFController(Controller):
         rate_d = np.column_stack([self.cmd_filter.rate, desired.yaw_rate])
         accel_d = np.column_stack([self.cmd_filter.accel, desired.yaw_accel])
         # Attitude law.
-        self.f2 = gyroscopic_terms(meas.euler_rate, self.inertia)
-        torque, s_a = attitude_torque(
-            attitude_error(meas.euler, euler_d), meas.euler_rate - rate_d, accel_d, self.f2,
-            nn_a, d_a, self.inertia, self.ka1, self.ka2, g.beta_attitude, g.width_attitude,
-        )  # fmt: skip
+        e_a, e_a_dot = attitude_error(meas.euler, euler_d), meas.euler_rate - rate_d
+        law = (nn_a, d_a)
+        if g.attitude_model == "paper":
+            self.f2 = gyroscopic_terms(meas.euler_rate, self.inertia)
+            torque, s_a = attitude_torque(e_a, e_a_dot, accel_d, self.f2, *law, self.inertia,
+                                          self.ka1, self.ka2, g.beta_attitude,
+                                          g.width_attitude)  # fmt: skip
+        else:  # the rigid body: no f2, the torque of Euler's equation
+            self.f2 = np.zeros_like(e_a)
+            accel, s_a = attitude_accel(e_a, e_a_dot, accel_d, self.f2, *law, self.ka1, self.ka2,
+                                        g.beta_attitude, g.width_attitude)  # fmt: skip
+            rigid = rigid_body_torque(*accel.T, *meas.euler[:, :2].T, *meas.euler_rate.T,
+                                      *self.inertia.T)  # fmt: skip
+            torque = np.stack(rigid, axis=1)
         self.signal_position, self.signal_attitude = r * s, s_a
         tel.d_hat_position[:], tel.d_hat_attitude[:] = d_x, d_a
         tel.network_position[:], tel.network_attitude[:] = nn_x, nn_a
@@ -216,8 +232,13 @@ class PPFController(Controller):
         accel_x = thrust_accel(applied_wrench[:, :1], meas.rotation[:, :, 2],
                                self.mass[:, None], self.lift, tel.network_position)  # fmt: skip
         self.obs_position.update(accel_x, self.dt)
-        accel_a = torque_accel(applied_wrench[:, 1:], self.inertia, self.f2,
-                               tel.network_attitude)  # fmt: skip
+        if self.gains.attitude_model == "paper":
+            accel_a = torque_accel(applied_wrench[:, 1:], self.inertia, self.f2,
+                                   tel.network_attitude)  # fmt: skip
+        else:
+            known = rigid_body_euler_accel(*applied_wrench[:, 1:].T, *meas.euler[:, :2].T,
+                                           *meas.euler_rate.T, *self.inertia.T)  # fmt: skip
+            accel_a = np.stack(known, axis=1) + tel.network_attitude
         self.obs_attitude.update(accel_a, self.dt)
         self.net_position.update(self.signal_position, self.dt)
         self.net_attitude.update(self.signal_attitude, self.dt)

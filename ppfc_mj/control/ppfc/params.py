@@ -48,6 +48,7 @@ class PPFCGains:
     min_vertical_thrust: float = 0.1  # floor of u_z as a fraction of m g
     roll_pitch_yaw: str = "reference"  # yaw in the roll/pitch inversion: "reference" (paper)
     # or "measured" (the drone's own yaw, which R e3 actually depends on)
+    attitude_model: str = "paper"  # "paper" (u_r = I a, f2) or "rigid_body" (control/laws/attitude)
 
     def __post_init__(self) -> None:
         if not 0.0 < self.max_tilt_deg < 90.0:
@@ -61,6 +62,7 @@ class PPFCGains:
             ("coupling", ("inverse", "distributed")),
             ("position_law", ("normalized", "literal")),
             ("roll_pitch_yaw", ("reference", "measured")),
+            ("attitude_model", ("paper", "rigid_body")),
         ):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
