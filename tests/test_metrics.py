@@ -199,3 +199,23 @@ def test_attitude_mse_against_the_commanded_angles() -> None:
     assert s["mse_attitude_command_steady_rad2"] == pytest.approx(
         sum(e * e for e in late) / len(late), rel=1e-12
     )
+
+
+def test_the_closest_pair_and_the_bookkeeping() -> None:
+    pairs = np.array([[0, 1], [0, 2], [1, 2]])
+    r = _result(
+        _error([0.0] * 6),
+        pairs=pairs,
+        pair_distance=np.full((T.size, 3), 1.0),
+        min_distance=np.array([0.9, 0.61, 0.75]),
+        min_distance_time=np.array([1.5, 3.25, 0.5]),
+        steps=4321,
+    )
+    s = summarize(r)
+    assert (s["min_distance_m"], s["min_distance_pair"], s["min_distance_time_s"]) == (
+        0.61, [0, 2], 3.25,
+    )  # fmt: skip
+    assert (s["steps"], s["simulated_s"], s["n_drones"], s["duration_s"]) == (4321, 5.0, 2, 5.0)
+    att = r.series["network_attitude"]
+    expected = max(abs(att[k, i, a]) for k in range(T.size) for i in range(N) for a in range(3))
+    assert s["network_output_max"]["attitude_rads2"] == pytest.approx(expected)
