@@ -88,3 +88,37 @@ def test_validate_prints_the_premise(capsys):
     out = capsys.readouterr().out
     assert "premise: both bounds assume every true formation error" in out
     assert "premise: the sensors are noisy" in out
+
+
+@pytest.mark.parametrize("decay", [1.0, [0.5, 1.0, 2.0]], ids=["one-rate", "three-rates"])
+def test_blocked_graph_bound_matches_the_direct_formula(decay):
+    """The bound made by blocks against ``|Hinv_i - Hinv_j| @ rho(t)`` formed in full, on a
+    20-drone grid (a coupled topology, H != I)."""
+    import numpy as np
+
+    data = {
+        "name": "grid",
+        "duration": 5.0,
+        "formation": {"kind": "grid", "count": 20, "spacing": 1.5, "topology": "nearest"},
+        "funnel": {"rho0": 2.5, "rho_inf": 0.02, "decay": decay},
+        "safety": {"distance": 0.25},
+    }
+    spec = build(parse_scenario(data))
+    cert = certify(spec)
+    n, h, fun = spec.n_drones, spec.offsets, spec.funnel
+    ii, jj = np.triu_indices(n, 1)
+    mix = np.abs(spec.topology.coupling_inv[ii] - spec.topology.coupling_inv[jj])
+
+    def margin(t: float) -> np.ndarray:
+        rho = fun.rho_inf if math.isinf(t) else fun.at(t).rho
+        bound = np.linalg.norm(mix @ rho, axis=1)
+        return np.linalg.norm(h[ii] - h[jj], axis=1) - bound - 0.25
+
+    m0, m_inf = margin(0.0), margin(math.inf)
+    g = cert.graph
+    assert g.margin_initial_m == pytest.approx(m0.min(), rel=1e-12)
+    assert g.margin_steady_m == pytest.approx(m_inf.min(), rel=1e-12)
+    k = int(np.argmin(m0))
+    assert g.worst_pair == (int(ii[k]), int(jj[k]))
+    assert not g.holds_initially and g.holds_steady  # the crossing is bisected
+    assert margin(g.holds_from_s).min() > 0 >= margin(g.holds_from_s - 2e-3).min()

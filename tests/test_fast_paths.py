@@ -58,6 +58,9 @@ def assert_same_run(
     for name, a in ref.series.items():
         b = fast.series[name]
         assert b.shape == a.shape, name
+        if name == "nearest_partner":
+            assert_same_partners(ref, fast, position_tol)
+            continue
         scale = max(1.0, float(np.nanmax(np.abs(a)))) if a.size else 1.0
         np.testing.assert_allclose(b, a, rtol=0, atol=rel_tol * scale, err_msg=name)
     np.testing.assert_array_equal(fast.pairs, ref.pairs)
@@ -68,6 +71,29 @@ def assert_same_run(
     k = int(np.argmin(ref.min_distance))
     assert int(np.argmin(fast.min_distance)) == k
     assert fast.min_distance_time[k] == ref.min_distance_time[k]
+    assert fast.neighbour_cutoff_m == ref.neighbour_cutoff_m
+    np.testing.assert_allclose(
+        fast.drone_min_distance, ref.drone_min_distance, rtol=0, atol=position_tol
+    )
+    a, b = ref.closest_approach(), fast.closest_approach()
+    assert (a is None) == (b is None)
+    if a is not None:
+        assert abs(a[0] - b[0]) <= position_tol and a[1:] == b[1:]
+    if every_min_time:
+        np.testing.assert_array_equal(fast.drone_min_partner, ref.drone_min_partner)
+        np.testing.assert_array_equal(fast.drone_min_time, ref.drone_min_time)
+
+
+def assert_same_partners(ref, fast, position_tol: float) -> None:
+    """Each drone's nearest neighbour per sample: the same drone, or (a tie broken by the last
+    bits, as between grid neighbours at rest) one exactly as near within ``position_tol``."""
+    a, b = ref.nearest_partner, fast.nearest_partner
+    rows, drones = np.nonzero(a != b)
+    assert np.all((a[rows, drones] >= 0) & (b[rows, drones] >= 0)), "found by one backend only"
+    pos = ref.position
+    to_a = np.linalg.norm(pos[rows, drones] - pos[rows, a[rows, drones]], axis=-1)
+    to_b = np.linalg.norm(pos[rows, drones] - pos[rows, b[rows, drones]], axis=-1)
+    np.testing.assert_allclose(to_b, to_a, rtol=0, atol=2 * position_tol)
 
 
 # --- the compiled kernel against the numpy reference -----------------------------------------

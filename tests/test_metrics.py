@@ -48,13 +48,29 @@ def _result(pos_err: np.ndarray, **changes) -> RunResult:
         t=T.copy(),
         series=series,
         pairs=np.array([[0, 1]]),
-        pair_distance=np.full((T.size, 1), 1.0),
         min_distance=np.array([0.8]),
         min_distance_time=np.array([2.5]),
+        neighbour_cutoff_m=float("inf"),
         steps=5000,
     )
     fields.update(changes)
-    return RunResult(**fields)
+    return RunResult(**fields, **_drone_minima(fields))
+
+
+def _drone_minima(fields: dict) -> dict[str, np.ndarray]:
+    """Each drone's minimum from the pairs' (the pairs are every pair here), by a loop."""
+    n = int(np.max(fields["pairs"])) + 1
+    best, who, when = [math.inf] * n, [-1] * n, [0.0] * n
+    pairs, d_min, t_min = fields["pairs"], fields["min_distance"], fields["min_distance_time"]
+    for (i, j), d, t in zip(pairs.tolist(), d_min.tolist(), t_min.tolist(), strict=True):
+        for a, b in ((i, j), (j, i)):
+            if d < best[a]:
+                best[a], who[a], when[a] = d, b, t
+    return {
+        "drone_min_distance": np.array(best),
+        "drone_min_partner": np.array(who),
+        "drone_min_time": np.array(when),
+    }
 
 
 def _error(norms: list[float]) -> np.ndarray:
@@ -171,6 +187,8 @@ def test_a_minimum_exactly_at_the_safety_distance_is_unsafe() -> None:
         ("diverged", [], False),
         ("interrupted", [], None),  # unknown: nothing unsafe happened before Ctrl-C
         ("interrupted", [SafetyEvent("contact", 1.0, (0, 1))], False),
+        ("error", [], None),  # an internal error: unknown, like Ctrl-C
+        ("error", [SafetyEvent("contact", 1.0, (0, 1))], False),
     ],
 )
 def test_the_verdict(status, events, safe) -> None:
@@ -206,7 +224,6 @@ def test_the_closest_pair_and_the_bookkeeping() -> None:
     r = _result(
         _error([0.0] * 6),
         pairs=pairs,
-        pair_distance=np.full((T.size, 3), 1.0),
         min_distance=np.array([0.9, 0.61, 0.75]),
         min_distance_time=np.array([1.5, 3.25, 0.5]),
         steps=4321,

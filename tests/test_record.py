@@ -7,7 +7,6 @@ import json
 import subprocess
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pyarrow as pa
@@ -17,17 +16,15 @@ from rerun.chunk import RrdReader
 import ppfc_mj
 from ppfc_mj.outputs import write_json_atomic
 from ppfc_mj.record.layout import (
-    CLOSE_PAIRS_PER_DRONE,
     FULL_PAIRS_MAX_DRONES,
     NEAR_FACTOR,
-    NEAREST_PAIRS_K,
     TIMELINE,
     drone_path,
-    nearest_distance,
     pair_path,
 )
 from ppfc_mj.record.scene3d import _margin_level
 from ppfc_mj.record.writer import recording_id, write_recording
+from ppfc_mj.sim.neighbours import WATCHED_PER_DRONE
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 PAPER = SCENARIOS / "paper.yaml"
@@ -239,30 +236,6 @@ def test_recording_id_is_deterministic(run, scenario):
     assert recording_id(other) != recording_id(result)
 
 
-def test_nearest_distance_matches_brute_force_in_any_pair_order():
-    rng = np.random.default_rng(3)
-    n, steps = 6, 7
-    pos = rng.normal(size=(steps, n, 3))
-    ii, jj = np.triu_indices(n, 1)
-    dist = np.linalg.norm(pos[:, ii] - pos[:, jj], axis=2)
-    dist[2, 4] = np.nan  # a diverged sample is skipped, not propagated
-    expected = np.array(
-        [
-            [
-                min(d for d, i, j in zip(row, ii, jj, strict=True) if m in (i, j) and d == d)
-                for m in range(n)
-            ]
-            for row in dist
-        ]
-    )
-    for order in (np.arange(len(ii)), rng.permutation(len(ii))):
-        pairs = np.stack([ii, jj], 1)[order]
-        run = SimpleNamespace(
-            n_drones=n, t=np.arange(steps), pairs=pairs, pair_distance=dist[:, order]
-        )
-        np.testing.assert_allclose(nearest_distance(run), expected)
-
-
 @pytest.fixture(scope="module")
 def large(tmp_path_factory):
     """A short run of a generated 64-drone formation (more than FULL_PAIRS_MAX_DRONES)."""
@@ -274,38 +247,34 @@ def large(tmp_path_factory):
 
 def test_large_formation_logs_the_documented_pairs(large):
     result, store = large
-    n, d = result.n_drones, result.scenario.safety.distance
+    n, k = result.n_drones, WATCHED_PER_DRONE
     assert n > FULL_PAIRS_MAX_DRONES
-    # The rule, independently: j among i's K closest drones by the run's minimum (or i among
-    # j's), or a minimum below NEAR_FACTOR * d (the closest CLOSE_PAIRS_PER_DRONE * n of those).
-    pairs = [(int(i), int(j)) for i, j in result.pairs]
-    run_min = dict(zip(pairs, result.min_distance, strict=True))
+    # The rule, independently: each drone's K nearest drones at t = 0 (ties by index), and
+    # each drone's closest approach over the run.
+    x0 = result.position[0]
+    d0 = np.linalg.norm(x0[:, None] - x0[None], axis=-1) + np.diag(np.full(n, np.inf))
     expected = set()
     for i in range(n):
-        ranked = sorted((m, j) for (a, j), m in run_min.items() if a == i)
-        ranked += sorted((m, a) for (a, j), m in run_min.items() if j == i)
-        for _, j in sorted(ranked)[:NEAREST_PAIRS_K]:
-            expected.add((min(i, j), max(i, j)))
-    close = sorted((m, p) for p, m in run_min.items() if m < NEAR_FACTOR * d)
-    expected |= {p for _, p in close[: CLOSE_PAIRS_PER_DRONE * n]}
+        for j in np.argsort(d0[i], kind="stable")[:k]:
+            expected.add((min(i, int(j)), max(i, int(j))))
+        j = int(result.drone_min_partner[i])
+        expected.add((min(i, j), max(i, j)))
     paths = set(store.schema().entity_paths())
     logged = {p for p in paths if p.startswith("/distance/drone")}
     assert logged == {pair_path(i, j) for i, j in expected}
-    assert len(logged) <= (NEAREST_PAIRS_K + CLOSE_PAIRS_PER_DRONE) * n < len(run_min)
-    k_min = int(np.argmin(result.min_distance))
-    assert pair_path(*(int(v) for v in result.pairs[k_min])) in logged  # the closest pair
-    # Every drone keeps its own entities, and its nearest-neighbour distance per sample.
+    assert len(logged) <= (k + 1) * n < n * (n - 1) // 2
+    assert pair_path(*result.summary["min_distance_pair"]) in logged
+    # Every drone keeps its own entities, and its nearest-neighbour distance per sample: the
+    # simulator's cell-list search against every pair of the logged positions.
     for i in (0, n - 1):
         assert {drone_path(i), f"/funnel/drone{i}/z", f"/rotors/drone{i}", f"/u1/drone{i}"} <= paths
     t, values = _column(store, "/distance/nearest", "Scalars:scalars")
     np.testing.assert_allclose(t, result.t, atol=1e-9)
-    ii, jj = np.asarray(result.pairs).T
-    near = np.full((len(result.t), n), np.inf)
-    np.minimum.at(near.T, ii, result.pair_distance.T)
-    np.minimum.at(near.T, jj, result.pair_distance.T)
-    np.testing.assert_allclose(np.array(values), near)
+    pos = result.position
+    every = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1) + np.diag(np.full(n, np.inf))
+    np.testing.assert_allclose(np.array(values), every.min(axis=2), rtol=0, atol=1e-12)
     # ... and the status says what is there.
     status = _text(store, "/run/status")
-    assert f"{len(logged)} of {len(run_min)} drone pairs" in status
-    assert f"each drone's {NEAREST_PAIRS_K} closest drones" in status
+    assert f"{len(logged)} of {n * (n - 1) // 2} drone pairs" in status
+    assert f"each drone's {k} nearest drones at t = 0" in status
     assert "/distance/nearest" in status

@@ -12,6 +12,9 @@ Two bounds, both evaluated for every pair before a run:
 
 Funnels shrink monotonically, so each margin grows with time: the worst moment is ``t = 0`` and
 the best is the steady state ``rho = rho_inf``. ``holds_from_s`` says from when on it holds.
+
+Memory: a few numbers per pair, ``O(n^2)``. The ``(pairs, n)`` matrix ``|Hinv_i - Hinv_j|`` is
+never formed: its products with the funnel terms are made one drone's pairs at a time.
 """
 
 from __future__ import annotations
@@ -128,17 +131,12 @@ def certify(spec: RunSpec) -> Certificate:
         return Certificate(nothing, nothing, d, s.duration, _caveats(spec))
     spacing = np.linalg.norm(h[ii] - h[jj], axis=1)
     hinv = topo.coupling_inv
-    mix = np.abs(hinv[ii] - hinv[jj])  # (P, n)
-    # rho(t) = rho_inf + span exp(-k t): with one decay rate k for every drone and axis (the
-    # usual case), mix @ rho(t) = mix @ rho_inf + exp(-k t) mix @ span needs two products only.
+    # rho(t) = rho_inf + sum_k span_k exp(-k t) over the distinct decay rates k (usually one), so
+    # |Hinv_i - Hinv_j| @ rho(t) = A_inf + sum_k exp(-k t) A_k: products made once, by blocks.
     span = fun.rho0 - fun.rho_inf
-    uniform = bool(np.all(fun.decay == fun.decay.flat[0]))
-    if uniform:
-        k = float(fun.decay.flat[0])
-        mix_inf, mix_span = mix @ fun.rho_inf, mix @ span
-
-    def decay_factor(t: float) -> float:
-        return 0.0 if np.isinf(t) else float(np.exp(-k * t))
+    rates = np.unique(fun.decay)  # at most three from a scenario (one per axis)
+    terms = [fun.rho_inf, *(np.where(fun.decay == k, span, 0.0) for k in rates)]
+    products = np.split(_mix_products(hinv, np.concatenate(terms, axis=1)), len(terms), axis=1)
 
     def rho_at(t: float) -> np.ndarray:
         return fun.rho_inf if np.isinf(t) else fun.at(t).rho
@@ -149,7 +147,10 @@ def certify(spec: RunSpec) -> Certificate:
 
     def graph_margin(t: float) -> np.ndarray:
         # (P, 3): per-axis bound on the relative tracking error of each pair
-        bound = mix_inf + decay_factor(t) * mix_span if uniform else mix @ rho_at(t)
+        bound = products[0].copy()
+        for k, product in zip(rates, products[1:], strict=True):
+            if not np.isinf(t):
+                bound += np.exp(-k * t) * product
         return spacing - np.linalg.norm(bound, axis=1) - d
 
     return Certificate(
@@ -159,6 +160,19 @@ def certify(spec: RunSpec) -> Certificate:
         duration_s=s.duration,
         caveats=_caveats(spec),
     )
+
+
+def _mix_products(hinv: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``|Hinv[i] - Hinv[j]| @ right`` for every pair ``i < j`` (``np.triu_indices`` order),
+    ``(P, m)``, one drone's pairs at a time: memory ``O(P m + n^2)``."""
+    n = hinv.shape[0]
+    out = np.empty((n * (n - 1) // 2, right.shape[1]))
+    start = 0
+    for i in range(n - 1):
+        block = np.abs(hinv[i] - hinv[i + 1 :])  # (n - 1 - i, n)
+        out[start : start + n - 1 - i] = block @ right
+        start += n - 1 - i
+    return out
 
 
 def _caveats(spec: RunSpec) -> tuple[str, ...]:

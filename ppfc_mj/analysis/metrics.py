@@ -13,7 +13,8 @@ Definitions (also in ``docs/scenarios.md``):
   (ideal rotors report 0 N).
 * ``convergence_time_s``: first time after which every drone's position error norm stays inside
   ``metrics.settling_band``; ``null`` if it never does.
-* ``min_distance_m``: smallest centre-to-centre distance over all pairs and *every physics step*.
+* ``min_distance_m``: smallest centre-to-centre distance over all pairs and *every physics step*
+  (each drone's nearest neighbour, found every step: ``ppfc_mj.sim.neighbours``).
 * ``safe``: completed, minimum distance *above* the safety distance (the paper's ``d_ij > d``:
   a minimum exactly at ``d`` is unsafe), no contact, no funnel breach.
 """
@@ -65,15 +66,15 @@ def summarize(result: RunResult) -> dict[str, Any]:
     thrust = np.nansum(result.rotor_thrust[1:], axis=2)  # row 0: before the first step
     breaches = [e for e in result.events if e.kind == "funnel_breach"]
     contacts = [e for e in result.events if e.kind == "contact"]
-    k = int(np.argmin(result.min_distance)) if result.min_distance.size else None
-    min_d = float(result.min_distance[k]) if k is not None else None
+    closest = result.closest_approach()
+    min_d, min_pair, min_t = closest if closest is not None else (None, None, None)
     iota = np.abs(result.iota)
     cert = certify(result.spec)
     nothing_unsafe = not breaches and not contacts and (min_d is None or min_d > s.safety.distance)
     safe: bool | None
     if result.status == "completed":
         safe = nothing_unsafe
-    elif result.status == "interrupted" and nothing_unsafe:
+    elif result.status in ("interrupted", "error") and nothing_unsafe:
         safe = None  # unknown: the run did not finish, and nothing unsafe happened before
     else:
         safe = False
@@ -91,9 +92,10 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "wall_time_s": round(result.wall_time_s, 3),
         "n_drones": s.n_drones,
         "min_distance_m": _f(min_d),
-        "min_distance_pair": [int(v) for v in result.pairs[k]] if k is not None else None,
-        "min_distance_time_s": _f(result.min_distance_time[k]) if k is not None else None,
+        "min_distance_pair": list(min_pair) if min_pair is not None else None,
+        "min_distance_time_s": _f(min_t),
         "safety_distance_m": s.safety.distance,
+        "neighbour_cutoff_m": _f(result.neighbour_cutoff_m),
         "collisions": len(contacts),
         "funnel_breaches": len(breaches),
         "max_funnel_ratio": _f(np.nanmax(iota)) if iota.size else None,

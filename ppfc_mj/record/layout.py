@@ -5,13 +5,13 @@ Small formations (``n <= FULL_PAIRS_MAX_DRONES``) are recorded and laid out in f
 file and the viewer in ``n (n - 1) / 2`` distance series (32,640 at 256 drones), so there
 (:func:`plan_recording`):
 
-- a pair ``(i, j)`` is logged when ``j`` is one of ``i``'s ``NEAREST_PAIRS_K`` closest drones
-  or ``i`` one of ``j``'s, ranked by the pair's minimum distance over the run (tracked at the
-  physics rate), and also when that minimum is below ``NEAR_FACTOR`` x the safety distance (the
-  closest ``CLOSE_PAIRS_PER_DRONE x n`` such pairs at most). The run's closest pair is always in;
-  at most ``(NEAREST_PAIRS_K + CLOSE_PAIRS_PER_DRONE) x n`` pairs are.
+- the pairs logged are the run's watched pairs (each drone's ``WATCHED_PER_DRONE`` nearest
+  drones at ``t = 0``, :mod:`ppfc_mj.sim.neighbours`) and each drone's closest approach over the
+  run (found every physics step), so the run's closest pair is always in and at most
+  ``(WATCHED_PER_DRONE + 1) x n`` pairs are. Their distances come from the logged positions.
 - ``/distance/nearest`` has each drone's distance to its nearest neighbour (over all pairs, at the
-  logging rate): the distance view shows it with the safety line and the run's minimum.
+  logging rate, from the simulator's search): the distance view shows it with the safety line
+  and the run's minimum.
 - the per-drone plots show ``PLOTTED_DRONES_LARGE`` drones: the leader (drone 0), the two drones
   of the closest approach, then the largest max ``|E| / rho``. Every drone's series are in the
   file all the same.
@@ -28,19 +28,17 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ppfc_mj.sim.neighbours import ALL_PAIRS_MAX_DRONES, WATCHED_PER_DRONE
 from ppfc_mj.sim.result import RunResult
 
 __all__ = [
     "TIMELINE",
     "NEAR_FACTOR",
     "FULL_PAIRS_MAX_DRONES",
-    "NEAREST_PAIRS_K",
-    "CLOSE_PAIRS_PER_DRONE",
     "PLOTTED_DRONES_LARGE",
     "NEAREST_PATH",
     "RecordingPlan",
     "plan_recording",
-    "nearest_distance",
     "default_blueprint",
     "drone_path",
     "pair_path",
@@ -48,9 +46,7 @@ __all__ = [
 
 TIMELINE = "sim_time"
 NEAR_FACTOR = 1.5  # a safety sphere turns orange below NEAR_FACTOR * safety distance
-FULL_PAIRS_MAX_DRONES = 16  # up to this many drones: every pair, every drone plotted
-NEAREST_PAIRS_K = 4  # larger formations: each drone's K closest drones (by the run's minimum)
-CLOSE_PAIRS_PER_DRONE = 4  # ... plus pairs closer than NEAR_FACTOR * d, at most this many x n
+FULL_PAIRS_MAX_DRONES = ALL_PAIRS_MAX_DRONES  # up to this many: every pair, every drone plotted
 PLOTTED_DRONES_LARGE = 8  # larger formations: drones with per-drone plots in the blueprint
 NEAREST_PATH = "/distance/nearest"
 EYE_DIRECTION = np.array([0.5, -0.7, 0.85])  # from the target towards the camera
@@ -69,48 +65,15 @@ def pair_path(i: int, j: int) -> str:
     return f"/distance/drone{i}-drone{j}"
 
 
-def nearest_distance(result: RunResult) -> np.ndarray:
-    """``(T, n)``: each drone's distance to its nearest neighbour at every logged sample
-    (NaN distances, e.g. of a diverged run, are skipped).
-
-    In place, one drone's block of pairs ``(i, j > i)`` at a time: no ``(T, pairs)`` gather."""
-    n, dist = result.n_drones, np.asarray(result.pair_distance, dtype=float)
-    near = np.full((len(result.t), n), np.inf)
-    if n < 2 or dist.size == 0:
-        return near
-    pairs = np.asarray(result.pairs).reshape(-1, 2)
-    index = (
-        None if np.array_equal(pairs, np.stack(np.triu_indices(n, 1), 1)) else _pair_index(result)
-    )
-    start = 0
-    for i in range(n - 1):
-        if index is None:  # (i, i + 1), ..., (i, n - 1) side by side, as the simulator keeps them
-            block = dist[:, start : start + n - 1 - i]
-            start += n - 1 - i
-        else:
-            block = dist[:, index[i, i + 1 :]]
-        np.fmin(near[:, i], np.fmin.reduce(block, axis=1), out=near[:, i])
-        np.fmin(near[:, i + 1 :], block, out=near[:, i + 1 :])
-    return near
-
-
-def _pair_index(result: RunResult) -> np.ndarray:
-    """``(n, n)``: the column of pair ``(i, j)`` (either order) in ``result.pair_distance``."""
-    n = result.n_drones
-    ii, jj = np.asarray(result.pairs, dtype=np.int64).reshape(-1, 2).T
-    index = np.full((n, n), -1, dtype=np.int64)
-    index[ii, jj] = index[jj, ii] = np.arange(len(ii))
-    return index
-
-
 @dataclass(frozen=True)
 class RecordingPlan:
     """Which pairs and drones the recording and its blueprint show (see the module docstring)."""
 
     n_drones: int
-    n_pairs: int
-    pairs: np.ndarray  # indices into result.pairs of the logged pairs, ascending
-    nearest: np.ndarray  # (T, n) nearest-neighbour distance
+    n_pairs: int  # every pair of the formation
+    pairs: np.ndarray  # (P, 2) the logged drone pairs i < j, ascending
+    distances: np.ndarray  # (T, P) their distances at the log rate
+    nearest: np.ndarray  # (T, n) nearest-neighbour distance (NaN: none within the cutoff)
     plotted: tuple[int, ...]  # drones with per-drone plots in the default blueprint
 
     @property
@@ -125,10 +88,9 @@ class RecordingPlan:
         return [
             f"- recording: {len(self.pairs)} of {self.n_pairs} drone pairs under "
             f"`/distance/drone{{i}}-drone{{j}}` (a large formation, more than "
-            f"{FULL_PAIRS_MAX_DRONES} drones): each drone's {NEAREST_PAIRS_K} closest drones by "
-            f"the pair's minimum distance over the run, plus every pair that came closer than "
-            f"{NEAR_FACTOR:g} d (the closest {CLOSE_PAIRS_PER_DRONE} x n at most); "
-            f"`{NEAREST_PATH}` has every drone's nearest-neighbour distance",
+            f"{FULL_PAIRS_MAX_DRONES} drones): each drone's {WATCHED_PER_DRONE} nearest drones "
+            f"at t = 0 and each drone's closest approach over the run; `{NEAREST_PATH}` has "
+            f"every drone's nearest-neighbour distance",
             f"- per-drone plots show {shown} (the leader, the closest pair, then the largest "
             f"max |E|/rho); every drone's series are recorded",
         ]
@@ -136,21 +98,17 @@ class RecordingPlan:
 
 def plan_recording(result: RunResult, summary: dict[str, Any]) -> RecordingPlan:
     """The pairs to log and the drones to plot for ``result`` (the rule: module docstring)."""
-    n, n_pairs = result.n_drones, len(result.pairs)
-    nearest = nearest_distance(result)
-    if n <= FULL_PAIRS_MAX_DRONES:
-        return RecordingPlan(n, n_pairs, np.arange(n_pairs), nearest, tuple(range(n)))
-    run_min = np.nan_to_num(np.asarray(result.min_distance, dtype=float), nan=np.inf)
-    index = _pair_index(result)
-    closest = np.where(np.eye(n, dtype=bool), np.inf, run_min[np.maximum(index, 0)])
-    k = min(NEAREST_PAIRS_K, n - 1)
-    nearest_k = np.argsort(closest, axis=1, kind="stable")[:, :k]
-    keep = np.zeros(n_pairs, dtype=bool)
-    keep[index[np.arange(n)[:, None], nearest_k].ravel()] = True
-    close = np.flatnonzero(run_min < NEAR_FACTOR * result.scenario.safety.distance)
-    close = close[np.argsort(run_min[close], kind="stable")][: CLOSE_PAIRS_PER_DRONE * n]
-    keep[close] = True
-    return RecordingPlan(n, n_pairs, np.flatnonzero(keep), nearest, _plotted(result, summary))
+    n = result.n_drones
+    n_pairs, watched = n * (n - 1) // 2, np.asarray(result.pairs, dtype=np.int64).reshape(-1, 2)
+    nearest = np.where(np.isfinite(result.nearest), result.nearest, np.nan)
+    if n <= FULL_PAIRS_MAX_DRONES:  # the watched pairs are every pair
+        return RecordingPlan(n, n_pairs, watched, result.pair_distance, nearest, tuple(range(n)))
+    partner = np.asarray(result.drone_min_partner, dtype=np.int64)
+    own = np.flatnonzero(partner >= 0)
+    closest = np.stack([np.minimum(own, partner[own]), np.maximum(own, partner[own])], axis=1)
+    pairs = np.unique(np.concatenate([watched, closest]), axis=0)
+    plotted = _plotted(result, summary)
+    return RecordingPlan(n, n_pairs, pairs, result.distances(pairs), nearest, plotted)
 
 
 def _plotted(result: RunResult, summary: dict[str, Any]) -> tuple[int, ...]:
@@ -233,7 +191,7 @@ def _distance_view(result: RunResult, summary: dict[str, Any], plan: RecordingPl
             "legend": False,
         }
     else:
-        values = np.asarray(result.pair_distance)
+        values = plan.distances
         kw = {"legend": True}
     top = np.nanmax(values[np.isfinite(values)]) if np.isfinite(values).any() else np.nan
     axis = rrb.ScalarAxis(range=(0.0, 1.1 * float(top))) if np.isfinite(top) else None

@@ -40,10 +40,8 @@ def log_distances(
 ) -> None:
     """The logged pairs' distances, the nearest-neighbour series, the safety line, the minimum."""
     static, series = sets.static, sets.series
-    n, pairs = result.n_drones, np.asarray(result.pairs)
-    dist = np.asarray(result.pair_distance, dtype=float)
-    for k in plan.pairs:
-        i, j = (int(v) for v in pairs[k])
+    n, dist = result.n_drones, plan.distances
+    for k, (i, j) in enumerate(plan.pairs.tolist()):
         path = pair_path(i, j)
         color = light(drone_color(i), 0.4 * j / max(1, n - 1))
         add_style(static, path, line_style(f"drone{i}-drone{j}", color))

@@ -19,11 +19,10 @@ static. Entity tree::
     /run/status, /run/summary, /run/scenario, /run/events    text
 
 Pairs: up to 16 drones every pair has its ``/distance/drone{i}-drone{j}``. In larger formations
-(``n (n - 1) / 2`` series would dominate the file: 32,640 at 256 drones) a pair is logged when
-one of its drones is among the other's 4 closest drones by the pair's minimum distance over the
-run (physics rate), or when that minimum is below ``NEAR_FACTOR`` x the safety distance (the
-closest 4 n such pairs at most); ``/distance/nearest`` then has every drone's nearest-neighbour
-distance, and ``/run/status`` states the rule with its numbers. Details:
+(``n (n - 1) / 2`` series would dominate the file: 32,640 at 256 drones) the logged pairs are
+each drone's 4 nearest drones at ``t = 0`` and each drone's closest approach over the run
+(physics rate), at most 5 n pairs; ``/distance/nearest`` then has every drone's
+nearest-neighbour distance, and ``/run/status`` states the rule with its numbers. Details:
 :mod:`ppfc_mj.record.layout`.
 
 Two drones touch their safety spheres exactly when their distance equals the safety distance d.

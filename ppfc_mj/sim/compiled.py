@@ -13,7 +13,8 @@ import numpy as np
 from mujoco import mj_step
 
 from ppfc_mj.jitkit import Layout, external
-from ppfc_mj.sim.kernel import BLOCK_START, N_PAR, ROW, Field, IntField, kernel_for
+from ppfc_mj.sim.kernel import BLOCK_START, N_FPAR, N_PAR, ROW, Field, IntField, kernel_for
+from ppfc_mj.sim.neighbours import table_size, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import PLANT_SERIES, series_shapes
 from ppfc_mj.world.plant import DIVERGED_POSITION_M, DIVERGENCE_WARNINGS, SINGULAR_PITCH_DEG
@@ -38,10 +39,8 @@ class CompiledBackend:
                 f"controller '{spec.controller_kind}' has no compiled step: "
                 "use controller.backend: numpy"
             )
-        n, tm = spec.n_drones, spec.timing
-        ii, jj = np.triu_indices(n, k=1)
-        self.pairs = np.stack([ii, jj], axis=1)
-        p = len(ii)
+        n, tm, watch = spec.n_drones, spec.timing, parts.watch
+        self.pairs, p, grid = watch.pairs, len(watch.pairs), uses_grid(n)
         widths = type(parts.controller).telemetry_widths
         shapes = series_shapes(n, widths)
         self._shapes = shapes
@@ -50,7 +49,7 @@ class CompiledBackend:
         floats = {field: n3 for field in Field}
         floats.update(
             {
-                Field.PAR: (3,),
+                Field.PAR: (N_FPAR,),
                 Field.REF: ins["reference"],
                 Field.EXO: ins["exogenous"],
                 Field.NOISE: ins["noise"],
@@ -71,9 +70,9 @@ class CompiledBackend:
                 Field.LAG_TAU: n4,
                 Field.LAG_GAIN: n4,
                 Field.ROTOR_NEXT: n4,
-                Field.MIN_D: (p,),
-                Field.MIN_D2: (p,),
-                Field.MIN_T: (p,),
+                Field.PAIR_MIN: (3, p),
+                Field.NEAR: (n,),
+                Field.DRONE_MIN: (2, n),
                 Field.SCRATCH: (8,),
             }
         )
@@ -87,16 +86,23 @@ class CompiledBackend:
             IntField.PAIR_J: (p,),
             IntField.IN_BREACH: n3,
             IntField.NEW_BREACH: n3,
-            IntField.LOG_COLS: (len(PLANT_SERIES) + 1,),
+            IntField.LOG_COLS: (len(PLANT_SERIES),),
             IntField.TEL: (len(compiled.telemetry), 2),
             IntField.WARN_IDS: (len(DIVERGENCE_WARNINGS),),
             IntField.EXT: (7, 3),
+            IntField.PARTNER: (n,),
+            IntField.DRONE_MIN_J: (n,),
+            IntField.CELL: (n, 3) if grid else (0, 3),
+            IntField.HEAD: (table_size(n),) if grid else (0,),
+            IntField.CHAIN: (n,) if grid else (0,),
         }
         b = self.buffers = Layout(floats, ints)
         self.inputs = Inputs(
             spec, plant.truth, rng, b.fv(Field.REF), b.fv(Field.EXO), b.fv(Field.NOISE)
         )
-        b.fv(Field.PAR)[:] = [tm.dt, DIVERGED_POSITION_M, np.sin(np.radians(SINGULAR_PITCH_DEG))]
+        b.fv(Field.PAR)[:] = [
+            tm.dt, DIVERGED_POSITION_M, np.sin(np.radians(SINGULAR_PITCH_DEG)), watch.cutoff
+        ]  # fmt: skip
         b.iv(IntField.PAR)[:] = [
             n,
             tm.n_steps,
@@ -109,6 +115,7 @@ class CompiledBackend:
             0,
             spec.scenario.controller.on_breach == "stop",
             self.inputs.block,
+            grid,
         ]
         for field, value in (
             (Field.OFFSETS, spec.offsets),
@@ -125,31 +132,30 @@ class CompiledBackend:
             (Field.CTRL_HI, scene.ctrl_hi),
             (Field.LAG_TAU, scene.lag_tau),
             (Field.LAG_GAIN, scene.lag_gain),
-            (Field.MIN_D, np.inf),
-            (Field.MIN_D2, np.inf),
         ):
             b.fv(field)[...] = value
+        b.fv(Field.PAIR_MIN)[:2], b.fv(Field.DRONE_MIN)[0] = np.inf, np.inf
         for field, value in (
             (IntField.ACT_ADR, scene.rotor_act_adr),
             (IntField.CTRL_LIMITED, scene.ctrl_limited),
             (IntField.LIMITED, mixer.limited),
             (IntField.BODY_IDS, scene.body_ids),
-            (IntField.PAIR_I, ii),
-            (IntField.PAIR_J, jj),
+            (IntField.PAIR_I, self.pairs[:, 0]),
+            (IntField.PAIR_J, self.pairs[:, 1]),
+            (IntField.DRONE_MIN_J, -1),
             (IntField.WARN_IDS, [int(w) for w in DIVERGENCE_WARNINGS]),
         ):
             b.iv(field)[...] = value
         sizes = [int(np.prod(s)) for s in shapes.values()]
         cols = dict(zip(shapes, np.cumsum([0, *sizes])[:-1].tolist(), strict=True))
         total = sum(sizes)
-        b.iv(IntField.LOG_COLS)[:] = [*(cols[k] for k in PLANT_SERIES), total]
+        b.iv(IntField.LOG_COLS)[:] = [cols[k] for k in PLANT_SERIES]
         self.controller_buffers = compiled.pack(parts.controller)
         for k, (name, field) in enumerate(compiled.telemetry.items()):
             if self.controller_buffers.fv(field).size != int(np.prod(shapes[name])):
                 raise RuntimeError(f"telemetry field {name} does not have {shapes[name]} values")
             b.iv(IntField.TEL)[k] = [int(field), cols[name]]
-        self.log = np.full((tm.n_rows, total + p), np.nan)
-        self.pair_log = self.log[:, total:]
+        self.log = np.full((tm.n_rows, total), np.nan)
         self._cols = cols
         cb, data = self.controller_buffers, scene.data
         self._external = (data.qpos, data.qvel, scene.rotor_ctrl, scene.rotor_act,
@@ -165,8 +171,10 @@ class CompiledBackend:
         self.iota = cb.fv(compiled.telemetry["iota"])
         self.new_breach = b.iv(IntField.NEW_BREACH)
         self.thrusts = b.fv(Field.THRUSTS)
-        self.min_distance = b.fv(Field.MIN_D)
-        self.min_distance_time = b.fv(Field.MIN_T)
+        pair_min = b.fv(Field.PAIR_MIN)
+        self.min_distance, self.min_distance_time = pair_min[0], pair_min[2]
+        drone_min = b.fv(Field.DRONE_MIN)
+        self.drone_min = (drone_min[0], b.iv(IntField.DRONE_MIN_J), drone_min[1])
 
     def step(self, k: int) -> int:
         """The kernel for physics step ``k``; its :class:`~ppfc_mj.sim.events.Code` bits."""
@@ -183,10 +191,10 @@ class CompiledBackend:
         self.buffers.iv(IntField.PAR)[BLOCK_START] = start
 
     def series(self, rows: int) -> dict[str, np.ndarray]:
-        """The logged series, ``(rows, n, k)`` each, as the numpy backend returns them."""
+        """The logged series, ``(rows, n, k)`` each: views of the log (no copy)."""
         out = {}
         for name, shape in self._shapes.items():
             c = self._cols[name]
             block = self.log[:rows, c : c + int(np.prod(shape))]
-            out[name] = np.ascontiguousarray(block).reshape(rows, *shape)
+            out[name] = block.reshape(rows, *shape)  # the inner axis is contiguous: a view
         return out

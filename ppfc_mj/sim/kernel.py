@@ -2,7 +2,8 @@
 
 It does what :class:`~ppfc_mj.sim.numpy_step.NumpyStep` does, in the same order and
 through the same laws, drone by drone: the rotors' state after the previous ``mj_step`` (wrench
-route), the state read-out, pair distances and their minima, the divergence check; on control
+route), the state read-out, the watched pairs' minima, every drone's nearest neighbour and its
+minimum (:mod:`ppfc_mj.sim.neighbours`), the divergence check; on control
 steps the desired states, the measurement, the controller's compiled ``compute``, the mixer, the
 rotor commands, the measured rotor thrusts and the controller's ``commit``; the truth effects,
 the logged row and the wrench route's rotor wrench. Python keeps ``mj_step``, contacts and
@@ -42,31 +43,33 @@ from ppfc_mj.rotation import (
     rotation_to_euler,
 )
 from ppfc_mj.sim.events import Code
+from ppfc_mj.sim.neighbours import nearest_by_grid
 from ppfc_mj.sim.result import PLANT_SERIES
 from ppfc_mj.world.effects.base import truth_wrench
 from ppfc_mj.world.rotors import clamp, lagged_force, rotor_sum
 from ppfc_mj.world.sensors import corrupt
 
-__all__ = ["kernel_for", "Field", "IntField", "ROW", "BLOCK_START", "N_PAR"]
+__all__ = ["kernel_for", "Field", "IntField", "ROW", "BLOCK_START", "N_PAR", "N_FPAR"]
 
 Field = IntEnum(  # float fields
     "Field",
     "PAR OFFSETS DAMP_F DAMP_T REF EXO NOISE POSITION VELOCITY EULER EULER_RATE QUAT ROTATION "
     "BODY_RATE M_POSITION M_VELOCITY M_EULER M_EULER_RATE M_ROTATION X_D V_D A_D YAW_D WRENCH "
     "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
-    "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT MIN_D MIN_D2 MIN_T "
-    "SCRATCH",
+    "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
+    "DRONE_MIN SCRATCH",
     start=0,
 )
 IntField = IntEnum(  # int fields
     "IntField",
     "PAR ACT_ADR CTRL_LIMITED LIMITED BODY_IDS PAIR_I PAIR_J IN_BREACH NEW_BREACH LOG_COLS TEL "
-    "WARN_IDS EXT",
+    "WARN_IDS EXT PARTNER DRONE_MIN_J CELL HEAD CHAIN",
     start=0,
 )
-_DT, _FAR, _SINGULAR = 0, 1, 2  # Field.PAR: step, runaway distance, sin of the singular pitch
+# Field.PAR: step, runaway distance, sin of the singular pitch, neighbour-search cutoff
+_DT, _FAR, _SINGULAR, _CUTOFF = range(4)
 _N, _STEPS, _EVERY_CTRL, _EVERY_LOG, _START, _PER_DRONE, _NOISY, _WRENCH, _ROW, _STOP = range(10)
-_BLOCK = 10
+_BLOCK, _GRID = 10, 11
 # The four measured channels, true and measured, are consecutive fields in the sensors' order.
 assert [
     Field.VELOCITY - Field.POSITION,
@@ -74,11 +77,16 @@ assert [
     Field.EULER_RATE - Field.POSITION,
 ] == [1, 2, 3]
 assert [Field.M_EULER_RATE - Field.M_POSITION, Field.M_EULER - Field.M_POSITION] == [3, 2]
-N_PAR, ROW, BLOCK_START = 11, _ROW, _START  # IntField.PAR: its size; where the row and block live
+N_PAR, N_FPAR, ROW, BLOCK_START = (
+    12,
+    4,
+    _ROW,
+    _START,
+)  # IntField.PAR: its size; where the row and block live
 _LOG_ORDER = ("position", "quat_wxyz", "velocity", "euler", "desired_position", "d_true_position",
-              "d_true_attitude", "wrench", "rotor_command", "rotor_thrust")  # fmt: skip
+              "d_true_attitude", "wrench", "rotor_command", "rotor_thrust", "nearest_distance",
+              "nearest_partner")  # fmt: skip
 assert tuple(PLANT_SERIES) == _LOG_ORDER, "_log_row writes the plant series in this order"
-_PAIR_COL = len(_LOG_ORDER)  # LOG_COLS[_PAIR_COL]: where the pair distances start in a row
 # Rows of IntField.EXT: MuJoCo's arrays (the rotor arrays are the scene's on the wrench route).
 _QPOS, _QVEL, _CTRL, _ACT, _FORCE, _XFRC, _WARN = range(7)
 
@@ -110,25 +118,38 @@ def _read_state(qpos, qvel, f, ix):
 
 
 @njit
-def _distances(f, ix, t_seen, pair_log, log_now):
-    """Pair distances (logged on log steps) and each pair's minimum over every step."""
+def _distances(f, ix, t_seen):
+    """The watched pairs' minima; every drone's nearest neighbour (from those pairs when they
+    are all the pairs, else the cell list) and each drone's minimum over every step."""
     pos = fv2(f, ix, Field.POSITION, 3)
     pi, pj = iv1(ix, IntField.PAIR_I), iv1(ix, IntField.PAIR_J)
-    min_d, min_d2, min_t = (
-        fv1(f, ix, Field.MIN_D),
-        fv1(f, ix, Field.MIN_D2),
-        fv1(f, ix, Field.MIN_T),
-    )
+    pair_min, p = fv1(f, ix, Field.PAIR_MIN), pi.shape[0]  # distances, their squares, times
+    min_d, min_d2, min_t = pair_min[:p], pair_min[p : 2 * p], pair_min[2 * p :]
+    near, partner = fv1(f, ix, Field.NEAR), iv1(ix, IntField.PARTNER)
+    grid = iv1(ix, IntField.PAR)[_GRID] != 0
+    if grid:
+        nearest_by_grid(pos, fv1(f, ix, Field.PAR)[_CUTOFF], iv2(ix, IntField.CELL, 3),
+                        iv1(ix, IntField.HEAD), iv1(ix, IntField.CHAIN), near, partner)  # fmt: skip
+    else:
+        for i in range(near.shape[0]):
+            near[i], partner[i] = np.inf, -1
     for q in range(pi.shape[0]):
         a, b = pi[q], pj[q]
         dx, dy, dz = pos[a, 0] - pos[b, 0], pos[a, 1] - pos[b, 1], pos[a, 2] - pos[b, 2]
         d2 = dx * dx + dy * dy + dz * dz
-        if log_now:
-            pair_log[q] = np.sqrt(d2)
-        if d2 < min_d2[q]:  # sqrt is monotonic: only then can d < min_d
+        if not grid or d2 < min_d2[q]:
             d = np.sqrt(d2)
             if d < min_d[q]:
                 min_d[q], min_d2[q], min_t[q] = d, d2, t_seen
+            if not grid:  # pairs in (i, j > i) order: ties keep the lower index
+                if d < near[a]:
+                    near[a], partner[a] = d, b
+                if d < near[b]:
+                    near[b], partner[b] = d, a
+    drone_min, drone_j = fv2(f, ix, Field.DRONE_MIN, near.shape[0]), iv1(ix, IntField.DRONE_MIN_J)
+    for i in range(near.shape[0]):  # distance, time
+        if near[i] < drone_min[0, i]:
+            drone_min[0, i], drone_j[i], drone_min[1, i] = near[i], partner[i], t_seen
 
 
 @njit
@@ -286,6 +307,9 @@ def _log_row(f, ix, cf, ci, b, out, rotor_force):
     _put(out, cols[8], fv2(f, ix, Field.THRUSTS, 4))
     for q in range(rotor_force.shape[0]):
         out[cols[9] + q] = rotor_force[q]
+    near, partner = fv1(f, ix, Field.NEAR), iv1(ix, IntField.PARTNER)
+    for i in range(near.shape[0]):
+        out[cols[10] + i], out[cols[11] + i] = near[i], partner[i]
     for k in range(tel.shape[0]):  # the controller's telemetry fields, as they are
         src = fv1(cf, ci, tel[k, 0])
         for q in range(src.shape[0]):
@@ -346,7 +370,7 @@ def _make(compute, commit, breach_field: int):
             _read_state(qpos, qvel, f, ix)
             row, log_now = qp[_ROW], k % qp[_EVERY_LOG] == 0
             t_seen = 0.0 if k == 0 else (k - 1) * par[_DT] + par[_DT]
-            _distances(f, ix, t_seen, log[row, iv1(ix, IntField.LOG_COLS)[_PAIR_COL] :], log_now)
+            _distances(f, ix, t_seen)
             if k > 0 and _diverged(f, ix, warnings):
                 return Code.DIVERGED
             code = 0

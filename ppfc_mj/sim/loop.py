@@ -7,19 +7,23 @@ steps it: each physics step the backend does everything around ``mj_step`` and r
 scenario says, calls ``mj_step`` and records contacts. The backends only write arrays; the
 metrics and the recording are made from the :class:`~ppfc_mj.sim.result.RunResult` afterwards.
 Failures never lose what was computed: a funnel breach (when the scenario says stop), a diverging
-simulation and Ctrl-C all return the rows logged so far with a status and a reason.
+simulation, Ctrl-C and an unexpected exception (status ``error``, its traceback in
+``RunResult.traceback``) all return the rows logged so far with a status and a reason.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+import traceback
 from collections.abc import Callable
 
 import numpy as np
+from mujoco import MjData
 
 from ppfc_mj.build import RunSpec
 from ppfc_mj.sim.events import Code, breach_events, contact_events
+from ppfc_mj.sim.neighbours import fold_watched
 from ppfc_mj.sim.parts import make_parts
 from ppfc_mj.sim.result import RunResult, SafetyEvent
 
@@ -31,6 +35,7 @@ def run(
     *,
     progress: bool = False,
     on_block: Callable[[int, int], None] | None = None,
+    on_step: Callable[[int, MjData], None] | None = None,
 ) -> RunResult:
     """Fly a built run headless and return its arrays (no summary: see ``ppfc_mj.simulate``).
 
@@ -38,6 +43,9 @@ def run(
         spec: the built run.
         progress: show a progress bar on stderr.
         on_block: called as ``on_block(steps_done, steps_total)`` about every 1 % of the run.
+        on_step: a probe, called as ``on_step(k, data)`` with the ``MjData`` of time ``k dt``
+            after the closed loop's work of step ``k`` and before its ``mj_step`` (checks that
+            need every step, such as a brute-force minimum distance); read, don't write.
     """
     parts = make_parts(spec)
     parts.scene.reset()
@@ -56,7 +64,7 @@ def run(
     stop_on_breach = spec.scenario.controller.on_breach == "stop"
     events: list[SafetyEvent] = []
     in_contact: set[tuple[int, int]] = set()
-    status, reason = "completed", ""
+    status, reason, error = "completed", "", ""
     bar = _progress_bar(n_steps, spec.scenario.name) if progress else None
     block = max(1, n_steps // 100)
     step_fn, advance, refill = backend.step, backend.advance, backend.refill
@@ -91,6 +99,8 @@ def run(
                         status = "stopped_on_breach"
                         reason = events[-1].detail + f" at t = {t:.3f} s"
                         break
+            if on_step is not None:
+                on_step(step, data)
             if step == n_steps:
                 break
             advance()
@@ -103,25 +113,36 @@ def run(
                     on_block(step, n_steps)
     except KeyboardInterrupt:
         status, reason = "interrupted", f"interrupted by the user at t = {step * dt:.3f} s"
+    except Exception as exc:  # a bug, not a verdict: keep what was computed and say so
+        status, error = "error", traceback.format_exc()
+        reason = f"internal error at t = {step * dt:.3f} s: {type(exc).__name__}: {exc}"
     finally:
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall0
     rows = backend.rows
+    pair_min, pair_time = backend.min_distance.copy(), backend.min_distance_time.copy()
+    drone_min, partner, drone_time = fold_watched(
+        backend.drone_min, backend.pairs, pair_min, pair_time
+    )
     return RunResult(
         spec=spec,
         t=(np.arange(rows) * tm.every_log) * dt,
         series=backend.series(rows),
         pairs=backend.pairs,
-        pair_distance=np.ascontiguousarray(backend.pair_log[:rows]),
-        min_distance=backend.min_distance.copy(),
-        min_distance_time=backend.min_distance_time.copy(),
+        min_distance=pair_min,
+        min_distance_time=pair_time,
+        drone_min_distance=drone_min,
+        drone_min_partner=partner,
+        drone_min_time=drone_time,
+        neighbour_cutoff_m=parts.watch.cutoff,
         steps=step,
         status=status,
         reason=reason,
         events=events,
         wall_time_s=wall,
         thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
+        traceback=error,
     )
 
 

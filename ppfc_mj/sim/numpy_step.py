@@ -2,7 +2,8 @@
 
 :meth:`NumpyStep.step` does, for every drone at once, what the compiled kernel does
 (:mod:`ppfc_mj.sim.compiled`), in the same order and through the same laws: the state after the
-previous ``mj_step``, pair distances and their minima, the divergence check; on control steps
+previous ``mj_step``, the watched pairs' minima, every drone's nearest neighbour and its
+minimum, the divergence check; on control steps
 the measurement, the controller, the mixer, the rotor commands and the controller's commit with
 the thrust the rotors produce; the truth effects; the logged row. :meth:`NumpyStep.advance` is
 the physics step.
@@ -15,6 +16,7 @@ import numpy as np
 from ppfc_mj.control.base import Desired, Measurement
 from ppfc_mj.rotation import body_rates_to_euler_rates, euler_zyx_to_matrix
 from ppfc_mj.sim.events import Code
+from ppfc_mj.sim.neighbours import nearest_by_blocks, nearest_from_pairs, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import series_shapes
 from ppfc_mj.world.sensors import corrupt
@@ -47,11 +49,12 @@ class NumpyStep:
         self.series_buffers = {
             name: np.full((rows, *shape), np.nan) for name, shape in shapes.items()
         }
-        self._ii, self._jj = np.triu_indices(n, k=1)
-        self.pairs = np.stack([self._ii, self._jj], axis=1)
-        self.pair_log = np.full((rows, len(self._ii)), np.nan)
+        self.pairs, self._cutoff, self._grid = parts.watch.pairs, parts.watch.cutoff, uses_grid(n)
+        self._ii, self._jj = self.pairs[:, 0], self.pairs[:, 1]
         self.min_distance = np.full(len(self._ii), np.inf)
         self.min_distance_time = np.zeros(len(self._ii))
+        self.near, self.partner = np.full(n, np.inf), np.full(n, -1, dtype=np.int64)
+        self.drone_min = (np.full(n, np.inf), np.full(n, -1, dtype=np.int64), np.zeros(n))
         self.in_breach = np.zeros((n, 3), dtype=bool)
         self.new_breach = np.zeros((n, 3), dtype=bool)
         self.thrusts = np.zeros((n, 4))
@@ -76,7 +79,7 @@ class NumpyStep:
         state = plant.read()
         t = k * tm.dt
         log_now = k % tm.every_log == 0
-        self._track_distances(state, 0.0 if k == 0 else (k - 1) * tm.dt + tm.dt, log_now)
+        self._track_distances(state, 0.0 if k == 0 else (k - 1) * tm.dt + tm.dt)
         if k > 0 and plant.divergence()[0]:
             return Code.DIVERGED
         code = 0
@@ -113,15 +116,22 @@ class NumpyStep:
         """The physics step (rotor wrench on the wrench route, ``mj_step``, motor states)."""
         self.parts.plant.step()
 
-    def _track_distances(self, state: DroneState, t: float, log_now: bool) -> None:
-        diff = state.position[self._ii] - state.position[self._jj]
+    def _track_distances(self, state: DroneState, t: float) -> None:
+        """The watched pairs' minima; each drone's nearest neighbour and its minimum."""
+        pos = state.position
+        diff = pos[self._ii] - pos[self._jj]
         d = np.sqrt(diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2])
-        if log_now:
-            self.pair_log[self.rows] = d
         closer = d < self.min_distance
         if closer.any():
             self.min_distance[closer] = d[closer]
             self.min_distance_time[closer] = t
+        if self._grid:
+            self.near, self.partner = nearest_by_blocks(pos, self._cutoff)
+        else:
+            self.near, self.partner = nearest_from_pairs(len(pos), self.pairs, d)
+        best, who, when = self.drone_min
+        closer = self.near < best
+        best[closer], who[closer], when[closer] = self.near[closer], self.partner[closer], t
 
     def _log_row(self, state: DroneState, ref: np.ndarray) -> None:
         """One sample of the truth, the commands and the controller's telemetry."""
@@ -139,6 +149,8 @@ class NumpyStep:
         out["wrench"][row] = self.wrench
         out["rotor_command"][row] = self.thrusts
         out["rotor_thrust"][row] = plant.rotor_thrusts()
+        out["nearest_distance"][row, :, 0] = self.near
+        out["nearest_partner"][row, :, 0] = self.partner
         for name, value in p.controller.telemetry().items():
             out[name][row] = value
         self.rows += 1

@@ -16,6 +16,7 @@ from ppfc_mj.build import RunSpec
 from ppfc_mj.control.base import Controller, controller_class
 from ppfc_mj.control.mixer import Mixer
 from ppfc_mj.reference import COLUMNS
+from ppfc_mj.sim.neighbours import Watch, watch_for
 from ppfc_mj.world.effects import Truth
 from ppfc_mj.world.plant import Plant
 from ppfc_mj.world.scene import Scene, build_scene
@@ -25,13 +26,15 @@ __all__ = ["LoopParts", "make_parts", "make_scene", "mixer_for", "Inputs"]
 
 @dataclass
 class LoopParts:
-    """Scene, plant, mixer and controller of one run, all built from ``spec``."""
+    """Scene, plant, mixer and controller of one run, all built from ``spec``, and which
+    distances it tracks (:mod:`ppfc_mj.sim.neighbours`)."""
 
     spec: RunSpec
     scene: Scene
     plant: Plant
     mixer: Mixer
     controller: Controller
+    watch: Watch
 
 
 def make_scene(spec: RunSpec) -> Scene:
@@ -59,7 +62,9 @@ def make_parts(spec: RunSpec) -> LoopParts:
     controller = controller_class(spec.controller_kind)(
         spec.controller_context, spec.controller_params
     )
-    return LoopParts(spec, scene, plant, mixer, controller)
+    initial = np.array([s.position for s in spec.initial], dtype=float).reshape(-1, 3)
+    watch = watch_for(initial, spec.scenario.safety.distance)
+    return LoopParts(spec, scene, plant, mixer, controller, watch)
 
 
 def _control_steps_per_block(n: int) -> int:

@@ -25,6 +25,8 @@ PLANT_SERIES: dict[str, int] = {
     "wrench": 4,  # the controller's requested [U1, tau_x, tau_y, tau_z]
     "rotor_command": 4,  # N, after mixer saturation
     "rotor_thrust": 4,  # N, actual rotor force (after limits and motor lag)
+    "nearest_distance": 1,  # m, to the nearest other drone (inf: none within the cutoff)
+    "nearest_partner": 1,  # which drone that is (-1: none), as a float in the log
 }
 """Series every run logs (values per drone); the controller's telemetry follows them."""
 
@@ -60,8 +62,12 @@ class SafetyEvent:
 class RunResult:
     """Arrays of a run (``t`` has one entry per logged sample) and how the run ended.
 
-    ``status``: ``completed`` | ``stopped_on_breach`` | ``diverged`` | ``interrupted``.
-    The minimum distances are tracked at the physics rate, every step, not at the log rate.
+    ``status``: ``completed`` | ``stopped_on_breach`` | ``diverged`` | ``interrupted`` |
+    ``error``. Minimum distances are tracked at the physics rate, every step, not at the log
+    rate: each drone's (``drone_min_*``: the nearest neighbour search, see
+    :mod:`ppfc_mj.sim.neighbours`) and each *watched* pair's (``pairs``: every pair up to 16
+    drones, else each drone's 4 nearest at ``t = 0``). Memory grows like the drones: any pair's
+    distance at the log rate comes from the logged positions (:meth:`distances`).
     ``spec`` is what the run was built from (platforms, offsets, topology, funnel...), so the
     analysis and the recording never rebuild the scenario; ``summary`` is filled by
     :func:`ppfc_mj.simulate` from these arrays, once.
@@ -70,10 +76,13 @@ class RunResult:
     spec: RunSpec
     t: np.ndarray
     series: dict[str, np.ndarray]
-    pairs: np.ndarray  # (P, 2) drone index pairs i < j
-    pair_distance: np.ndarray  # (T, P) at the log rate
-    min_distance: np.ndarray  # (P,) over every physics step
+    pairs: np.ndarray  # (P, 2) watched drone pairs i < j
+    min_distance: np.ndarray  # (P,) each watched pair's minimum over every physics step, m
     min_distance_time: np.ndarray  # (P,) s
+    drone_min_distance: np.ndarray  # (n,) each drone's minimum to any other drone, m
+    drone_min_partner: np.ndarray  # (n,) int: the other drone of that minimum (-1: none)
+    drone_min_time: np.ndarray  # (n,) s
+    neighbour_cutoff_m: float  # the nearest-neighbour search's cutoff (inf: every pair)
     steps: int
     status: str = "completed"
     reason: str = ""
@@ -81,6 +90,7 @@ class RunResult:
     wall_time_s: float = 0.0
     thrust_limits: tuple[np.ndarray, np.ndarray] | None = None  # (n,), (n,) N
     summary: dict[str, Any] | None = field(default=None, repr=False)
+    traceback: str = field(default="", repr=False)  # status error: where it happened
 
     def __getattr__(self, name: str) -> np.ndarray:
         series = self.__dict__.get("series")
@@ -99,3 +109,43 @@ class RunResult:
     @property
     def partial(self) -> bool:
         return self.status != "completed"
+
+    def distances(self, pairs: np.ndarray) -> np.ndarray:
+        """``(T, len(pairs))``: the distance of drone pairs ``(i, j)`` at every logged sample,
+        from the logged positions (the formula of the simulator's own distances)."""
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        pos = self.series["position"]
+        d2 = np.zeros((pos.shape[0], len(pairs)))
+        for c in range(3):  # one (T, P) temporary at a time
+            e = pos[:, pairs[:, 0], c] - pos[:, pairs[:, 1], c]
+            d2 += e * e
+        return np.sqrt(d2)
+
+    @property
+    def pair_distance(self) -> np.ndarray:
+        """``(T, P)``: the watched pairs' distances at the log rate (made once, on demand)."""
+        if "_pair_distance" not in self.__dict__:
+            self.__dict__["_pair_distance"] = self.distances(self.pairs)
+        return self.__dict__["_pair_distance"]
+
+    @property
+    def nearest(self) -> np.ndarray:
+        """``(T, n)``: each drone's distance to its nearest neighbour (``inf``: none within
+        ``neighbour_cutoff_m``) at every logged sample."""
+        return self.series["nearest_distance"][..., 0]
+
+    @property
+    def nearest_partner(self) -> np.ndarray:
+        """``(T, n)`` int: which drone that is (``-1``: none)."""
+        return np.nan_to_num(self.series["nearest_partner"][..., 0], nan=-1).astype(np.int64)
+
+    def closest_approach(self) -> tuple[float, tuple[int, int], float] | None:
+        """The run's minimum distance over all pairs and every physics step: ``(distance,
+        (i, j) with i < j, time)``; the lowest drone index wins a tie. ``None`` below 2 drones
+        or before the first step."""
+        best = self.drone_min_distance
+        if best.size < 2 or not np.isfinite(best).any():
+            return None
+        i = int(np.argmin(best))
+        j = int(self.drone_min_partner[i])
+        return float(best[i]), (min(i, j), max(i, j)), float(self.drone_min_time[i])
