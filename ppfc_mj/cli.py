@@ -4,15 +4,22 @@ Exit codes of ``run``: 0 completed and safe; 1 a safety criterion failed (minimu
 the safety distance, a drone-drone contact, a funnel breach; ``controller.on_breach: stop`` ends
 the run at the breach); 2 bad input (including an output folder that holds an earlier run,
 without ``--force``, and ``safety.require_certificate`` with a certificate that fails);
-3 the simulation diverged; 130 interrupted. Partial runs (1 after a stop, 3, 130) still write
-``summary.json`` and ``recording.rrd``, saying why they are partial.
+3 the simulation diverged; 4 an internal error (a bug: one line on stderr, the traceback in
+``DIR/error.txt``); 130 interrupted. Partial runs (1 after a stop, 3, 4, 130) still write
+``summary.json`` (status and reason) and, where they can, ``recording.rrd``.
+
+Before a run starts, ``run`` and ``validate`` estimate its peak memory, result size and time
+(:mod:`ppfc_mj.sim.budget`) and refuse it (exit 2) when it would need more memory than the
+machine has available, or than ``--max-memory``.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
@@ -21,7 +28,9 @@ from ppfc_mj.errors import PpfcError, ScenarioError
 
 __all__ = ["main"]
 
-EXIT_SAFE, EXIT_UNSAFE, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_SAFE, EXIT_UNSAFE, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL = 0, 1, 2, 3, 4
+EXIT_INTERRUPTED = 130
+ERROR_FILE = "error.txt"
 _MAX_LISTED = 10
 _GATED_EVENTS = ("contact", "funnel_breach", "diverged")  # listed by why_unsafe already
 
@@ -48,8 +57,10 @@ def _parser() -> argparse.ArgumentParser:
         help="run a scenario headless, write summary.json and recording.rrd",
         description="Run a scenario headless. Writes DIR/summary.json and DIR/recording.rrd "
         "and prints the metrics beside the paper's Table 3 and every safety criterion that "
-        "failed. Never overwrites an earlier run in DIR unless --force. Exit codes: 0 safe, "
-        "1 unsafe, 2 bad input, 3 diverged, 130 interrupted (partial results are written).",
+        "failed. Never overwrites an earlier run in DIR unless --force. Refuses a run whose "
+        "estimated peak memory exceeds the memory available (or --max-memory). Exit codes: "
+        "0 safe, 1 unsafe, 2 bad input or too big, 3 diverged, 4 internal error (traceback in "
+        "DIR/error.txt), 130 interrupted (partial results are written).",
     )
     run.add_argument("scenario", type=Path, help="scenario YAML file")
     run.add_argument(
@@ -68,18 +79,30 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
     run.add_argument("--force", action="store_true", help="overwrite an earlier run in --out")
     run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    run.add_argument(
+        "--max-memory", type=_size, default=None, metavar="SIZE",
+        help="refuse runs estimated to need more, e.g. 3G (default: the memory available)",
+    )  # fmt: skip
 
     val = sub.add_parser(
         "validate",
         help="check scenarios without running them; print the a-priori safety certificate",
         description="Check schema, physical sense, topology reachability and |E(0)| < rho0, "
-        "and print the a-priori safety certificate. Exit 0 when every file is valid, else 2.",
+        "print the a-priori safety certificate and the run's estimated peak memory, result size "
+        "and time. Exit 0 when every file is valid and fits, else 2.",
     )
     val.add_argument("scenarios", type=Path, nargs="+", help="scenario YAML files")
     val.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="override a scenario key in every file (repeatable)",
     )  # fmt: skip
+    val.add_argument(
+        "--max-memory", type=_size, default=None, metavar="SIZE",
+        help="refuse runs estimated to need more, e.g. 3G (default: the memory available)",
+    )  # fmt: skip
+    val.add_argument(
+        "--no-record", action="store_true", help="estimate a run without the recording"
+    )
 
     exp = sub.add_parser(
         "export-model",
@@ -117,6 +140,15 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _size(text: str) -> int:
+    from ppfc_mj.sim.budget import parse_size
+
+    try:
+        return parse_size(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -140,7 +172,48 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Inside the loop, Ctrl-C ends the run with partial results (see _run).
         print("ppfc-mj: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug: one line here, the traceback in a file
+        _internal_error(exc, traceback.format_exc(), None)
+        return EXIT_INTERNAL
     return EXIT_BAD_INPUT
+
+
+def _internal_error(exc: BaseException, trace: str, out: Path | None, when: str = "") -> Path:
+    """Write ``trace`` to ``out/error.txt`` (or a temporary file) and say so in one line."""
+    path = None
+    if out is not None:
+        try:
+            (out / ERROR_FILE).write_text(trace)
+            path = out / ERROR_FILE
+        except OSError:
+            pass
+    if path is None:
+        fd, name = tempfile.mkstemp(prefix="ppfc-mj-error-", suffix=".txt")
+        with open(fd, "w") as f:
+            f.write(trace)
+        path = Path(name)
+    what = when or f"internal error: {type(exc).__name__}: {exc}"
+    print(f"ppfc-mj: {what} (traceback in {path})", file=sys.stderr)
+    return path
+
+
+def _memory_limit(max_memory: int | None) -> tuple[int | None, str]:
+    from ppfc_mj.sim.budget import available_memory
+
+    if max_memory is not None:
+        return max_memory, "--max-memory"
+    return available_memory(), "the memory available on this machine"
+
+
+def _check_budget(spec, recording: bool, max_memory: int | None):
+    """The run's :class:`~ppfc_mj.sim.budget.Estimate`; raises when it does not fit."""
+    from ppfc_mj.sim.budget import check_fits, estimate
+
+    est = estimate(spec, recording=recording)
+    limit, name = _memory_limit(max_memory)
+    if limit is not None:
+        check_fits(spec, est, limit, name)
+    return est
 
 
 def _load(
@@ -162,12 +235,14 @@ def _run(args: argparse.Namespace) -> int:
     from ppfc_mj.outputs import default_out_dir, prepare_out_dir, write_json_atomic
 
     spec = _load(args.scenario, args.overrides, args.seed, args.duration)
+    est = _check_budget(spec, not args.no_record, args.max_memory)  # before anything is big
     scenario = spec.scenario
     if args.out is None:
         out = default_out_dir(Path("runs"), f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     else:
         out = args.out
     prepare_out_dir(out, args.force)
+    (out / ERROR_FILE).unlink(missing_ok=True)  # an earlier run's (--force)
 
     from ppfc_mj.api import simulate
 
@@ -179,18 +254,27 @@ def _run(args: argparse.Namespace) -> int:
             started = True
             print(
                 f"ppfc-mj: {scenario.name}: simulating {scenario.duration:g} s "
-                f"({total} steps) into {out}; Ctrl-C stops and keeps the partial results",
+                f"({total} steps) into {out} (estimated {est.describe()}); Ctrl-C stops and "
+                "keeps the partial results",
                 file=sys.stderr,
                 flush=True,
             )
 
     progress = sys.stderr.isatty() and not args.quiet
-    result = simulate(spec, progress=progress, on_block=announce)
-    code = {"interrupted": EXIT_INTERRUPTED, "diverged": EXIT_DIVERGED}.get(result.status)
     summary_path, recording_path = out / "summary.json", out / "recording.rrd"
-    written: list[Path] = []
     try:
-        summary = result.summary
+        result = simulate(spec, progress=progress, on_block=announce)
+    except Exception as exc:  # outside the loop (building the parts, the summary): no result
+        reason = f"internal error: {type(exc).__name__}: {exc}"
+        write_json_atomic(summary_path, _error_summary(spec, reason))
+        _internal_error(exc, traceback.format_exc(), out)
+        return EXIT_INTERNAL
+    code = {
+        "interrupted": EXIT_INTERRUPTED, "diverged": EXIT_DIVERGED, "error": EXIT_INTERNAL
+    }.get(result.status)  # fmt: skip
+    written: list[Path] = []
+    summary = result.summary
+    try:
         # The summary first: it is small and says what happened; the recording takes longer.
         write_json_atomic(summary_path, summary)
         written.append(summary_path)
@@ -202,24 +286,44 @@ def _run(args: argparse.Namespace) -> int:
 
             write_recording(result, recording_path, summary)
             written.append(recording_path)
-    except BaseException as exc:
+    except KeyboardInterrupt:
         # write_json_atomic and write_recording leave nothing half-written under a final name;
         # an earlier run's recording (--force) must not stay beside this run's summary.
         if summary_path in written:
             recording_path.unlink(missing_ok=True)
-        if not isinstance(exc, KeyboardInterrupt):
-            raise
         kept = ", ".join(str(p) for p in written) or "nothing"
         print(f"ppfc-mj: interrupted while writing the outputs; written: {kept}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as exc:  # the run is fine, writing its outputs failed: say so in both
+        recording_path.unlink(missing_ok=True)
+        where = "the summary" if summary_path not in written else "the recording"
+        reason = f"internal error writing {where}: {type(exc).__name__}: {exc}"
+        fallback = {**summary, "status": "error", "reason": reason, "partial": True}
+        write_json_atomic(summary_path, fallback if summary_path in written else
+                          _error_summary(spec, reason))  # fmt: skip
+        _internal_error(exc, traceback.format_exc(), out, reason)
+        return EXIT_INTERNAL
+    if result.status == "error":
+        _internal_error(RuntimeError(result.reason), result.traceback, out, result.reason)
     if args.quiet:
-        for reason in why_unsafe(summary):
-            print(f"ppfc-mj: {summary['scenario']}: {reason}", file=sys.stderr)
+        if result.status != "error":
+            for reason in why_unsafe(summary):
+                print(f"ppfc-mj: {summary['scenario']}: {reason}", file=sys.stderr)
     else:
         _print_report(summary, out, recorded=not args.no_record)
     if code is not None:
         return code
     return EXIT_SAFE if summary["safe"] else EXIT_UNSAFE
+
+
+def _error_summary(spec, reason: str) -> dict:
+    """The summary of a run that produced no result: what it was and why it stopped."""
+    s = spec.scenario
+    return {
+        "scenario": s.name, "seed": s.seed, "status": "error", "reason": reason,
+        "partial": True, "duration_s": s.duration, "simulated_s": 0.0,
+        "n_drones": s.n_drones, "safe": None, "events": [],
+    }  # fmt: skip
 
 
 def _print_report(summary: dict, out: Path, recorded: bool) -> None:
@@ -277,12 +381,14 @@ def _print_report(summary: dict, out: Path, recorded: bool) -> None:
 
 def _validate(args: argparse.Namespace) -> int:
     from ppfc_mj.analysis.certificate import certify
+    from ppfc_mj.sim.budget import BudgetError
 
     failed = 0
     for path in args.scenarios:
         try:
             spec = _load(path, args.overrides)
-        except ScenarioError as exc:
+            est = _check_budget(spec, not args.no_record, args.max_memory)
+        except (ScenarioError, BudgetError) as exc:
             print(f"ppfc-mj: error: {exc}", file=sys.stderr)
             failed += 1
             continue
@@ -291,6 +397,7 @@ def _validate(args: argparse.Namespace) -> int:
         p = cert.paper
         verdict = {True: "holds", False: "fails"}
         print(f"{path}: valid ({scenario.n_drones} drones, {scenario.duration:g} s)")
+        print(f"  estimated run: {est.describe()}")
         print(
             "  paper condition d < |h_i - h_j| - sum(rho): "
             f"{verdict[p.holds_initially]} at t = 0 (margin {p.margin_initial_m:.3f} m, "

@@ -68,7 +68,7 @@ def evaluate(scenario: Scenario, summary: dict[str, Any]) -> list[str]:
     if expect_safe and unsafe:
         failures.extend(f"{name}: expected safe, but {r}" for r in unsafe)
     if expect_safe is False:
-        if summary["status"] in ("diverged", "interrupted"):
+        if summary["status"] in ("diverged", "interrupted", "error"):
             failures.append(
                 f"{name}: documented as unsafe (expect.safe: false), but the run did not fly to "
                 f"the end: {summary['status']}: {summary['reason']}"
@@ -109,6 +109,7 @@ def run_scenario_file(
         ScenarioError: the file is not a valid scenario.
         KeyboardInterrupt: Ctrl-C during the run (the simulation itself would return a partial
             result; a test session should stop instead of failing this one test).
+        RuntimeError: an internal error during the run (its traceback in the message).
     """
     from ppfc_mj.api import load_scenario, simulate
 
@@ -116,6 +117,8 @@ def run_scenario_file(
     result = simulate(scenario, progress=False)
     if result.status == "interrupted":
         raise KeyboardInterrupt(result.reason)
+    if result.status == "error":  # a bug, not a verdict: the test errors with its traceback
+        raise RuntimeError(f"{path}: {result.reason}\n{result.traceback}")
     summary = result.summary
     return scenario, summary, evaluate(scenario, summary)
 

@@ -20,7 +20,7 @@ __all__ = [
     "OUTPUT_FILES",
 ]
 
-OUTPUT_FILES = ("summary.json", "recording.rrd")
+OUTPUT_FILES = ("summary.json", "recording.rrd", "error.txt")
 
 
 class OutputError(PpfcError):

@@ -82,10 +82,11 @@ def test_validate_all_shipped_scenarios_exits_0(validated):
 def test_every_shipped_scenario_is_valid(validated, path):
     lines = validated.stdout.splitlines()
     first = next(i for i, line in enumerate(lines) if line.startswith(f"{path}: valid ("))
-    block = lines[first : first + 3]
+    block = lines[first : first + 4]
     assert "drones, " in block[0]
-    assert block[1].strip().startswith("paper condition d < |h_i - h_j| - sum(rho):")
-    assert block[2].strip().startswith("graph bound (H^-1):")
+    assert block[1].strip().startswith("estimated run: peak memory ~")
+    assert block[2].strip().startswith("paper condition d < |h_i - h_j| - sum(rho):")
+    assert block[3].strip().startswith("graph bound (H^-1):")
 
 
 # --- export-model

@@ -44,8 +44,9 @@ def run(
         progress: show a progress bar on stderr.
         on_block: called as ``on_block(steps_done, steps_total)`` about every 1 % of the run.
         on_step: a probe, called as ``on_step(k, data)`` with the ``MjData`` of time ``k dt``
-            after the closed loop's work of step ``k`` and before its ``mj_step`` (checks that
-            need every step, such as a brute-force minimum distance); read, don't write.
+            after the closed loop's work of step ``k`` (also the step a run stops at) and
+            before its ``mj_step``: for checks that need every step, such as a brute-force
+            minimum distance. Read, don't write.
     """
     parts = make_parts(spec)
     parts.scene.reset()
@@ -79,6 +80,8 @@ def run(
                 if code & inputs_bit:  # the next block of time-only inputs
                     refill(step)
                     code = step_fn(step)
+            if on_step is not None:
+                on_step(step, data)
             if code:
                 t = step * dt
                 if code & stopped_bits:
@@ -99,8 +102,6 @@ def run(
                         status = "stopped_on_breach"
                         reason = events[-1].detail + f" at t = {t:.3f} s"
                         break
-            if on_step is not None:
-                on_step(step, data)
             if step == n_steps:
                 break
             advance()
