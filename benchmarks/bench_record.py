@@ -105,7 +105,7 @@ def _large(name: str, repeat: int, tmp: Path) -> dict:
         "n_drones": scenario.n_drones,
         "duration_s": scenario.duration,
         "logged_samples": int(len(result.t)),
-        "pairs": int(len(result.pairs)),
+        "pairs": int(plan.n_pairs),
         "pairs_logged": int(len(plan.pairs)),
         "simulate_s": round(sim_s, 3),
         "record_s": round(min(records), 3),

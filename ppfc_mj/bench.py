@@ -37,7 +37,7 @@ from pathlib import Path
 __all__ = ["main", "formation_scenario", "bare_step_us", "closed_step_us", "DEFAULT_STEPS"]
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_STEPS = {4: 10000, 16: 5000, 64: 2000, 256: 500}
+DEFAULT_STEPS = {4: 10000, 16: 5000, 64: 2000, 256: 500, 1024: 500}
 DEFAULT_JSON = Path("benchmarks") / "results" / "speed.json"
 TARGETS = {"ratio_n4": 2.5, "ratio_n64": 1.5, "recording_overhead": 0.20, "paper_end_to_end_s": 3.0}
 
@@ -185,6 +185,7 @@ def run_benchmark(
                 "bare_us": round(bare, 2),
                 "closed_us": round(closed, 2),
                 "ratio": round(closed / bare, 3),
+                "closed_us_per_drone": round(closed / n, 3),
                 "recorded_us": None if recorded is None else round(recorded, 2),
                 "recording_overhead": None if recorded is None else round(recorded / closed - 1, 3),
                 "real_time_factor": round(s.physics.timestep / (closed * 1e-6), 1),
@@ -251,7 +252,7 @@ def _targets(report: dict) -> dict:
 
 
 _HEADER = (
-    f"{'N':>4} {'route':<9} {'bare us':>9} {'closed us':>10} {'ratio':>6} "
+    f"{'N':>4} {'route':<9} {'bare us':>9} {'closed us':>10} {'ratio':>6} {'us/drone':>8} "
     f"{'+record us':>11} {'rec +%':>7} {'RTF':>7}"
 )
 
@@ -261,7 +262,8 @@ def _format_row(r: dict) -> str:
     over = "-" if r["recording_overhead"] is None else f"{100 * r['recording_overhead']:.1f}"
     return (
         f"{r['drones']:>4} {r['route']:<9} {r['bare_us']:>9.1f} {r['closed_us']:>10.1f} "
-        f"{r['ratio']:>6.2f} {rec:>11} {over:>7} {r['real_time_factor']:>7.1f}"
+        f"{r['ratio']:>6.2f} {r['closed_us'] / r['drones']:>8.2f} {rec:>11} {over:>7} "
+        f"{r['real_time_factor']:>7.1f}"
     )
 
 
@@ -292,7 +294,10 @@ def print_report(report: dict) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"default {DEFAULT_JSON}")
-    p.add_argument("--drones", type=int, nargs="+", default=[4, 16, 64], help="drone counts")
+    p.add_argument(
+        "--drones", type=int, nargs="+", default=[4, 16, 64],
+        help="drone counts (default 4 16 64; 256 and 1024 take minutes on the actuator route)",
+    )  # fmt: skip
     p.add_argument("--routes", nargs="+", default=["actuators", "wrench"],
                    choices=["actuators", "wrench"])  # fmt: skip
     p.add_argument("--steps", type=int, default=None, help="physics steps per measurement")

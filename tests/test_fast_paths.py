@@ -281,7 +281,9 @@ SHIPPED = sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
 @pytest.mark.parametrize("name", SHIPPED)
 def test_both_backends_agree_on_every_shipped_scenario(name):
     """The first 0.3 s of every shipped scenario (the start-up transient, where the errors are
-    largest): same status and events, positions within 1e-9 m."""
-    ref = run(name, "duration=0.3", "controller.backend=numpy")
-    fast = run(name, "duration=0.3")
+    largest; 0.1 s of the 1024 drones, whose numpy steps take 15 ms): same status and events,
+    positions within 1e-9 m."""
+    duration = "duration=0.1" if name == "grid_1024" else "duration=0.3"
+    ref = run(name, duration, "controller.backend=numpy")
+    fast = run(name, duration)
     assert_same_run(ref, fast, position_tol=1e-9, rel_tol=1e-8, every_min_time=ref.n_drones <= 8)
