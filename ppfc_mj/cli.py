@@ -173,13 +173,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("ppfc-mj: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception as exc:  # a bug: one line here, the traceback in a file
-        _internal_error(exc, traceback.format_exc(), None)
+        _internal_error(_internal(exc), traceback.format_exc(), None)
         return EXIT_INTERNAL
     return EXIT_BAD_INPUT
 
 
-def _internal_error(exc: BaseException, trace: str, out: Path | None, when: str = "") -> Path:
-    """Write ``trace`` to ``out/error.txt`` (or a temporary file) and say so in one line."""
+def _internal(exc: BaseException, doing: str = "") -> str:
+    """``internal error [doing]: Type: message``."""
+    return f"internal error{' ' + doing if doing else ''}: {type(exc).__name__}: {exc}"
+
+
+def _internal_error(what: str, trace: str, out: Path | None) -> Path:
+    """Write ``trace`` to ``out/error.txt`` (or a temporary file); say ``what`` in one line."""
     path = None
     if out is not None:
         try:
@@ -192,7 +197,6 @@ def _internal_error(exc: BaseException, trace: str, out: Path | None, when: str 
         with open(fd, "w") as f:
             f.write(trace)
         path = Path(name)
-    what = when or f"internal error: {type(exc).__name__}: {exc}"
     print(f"ppfc-mj: {what} (traceback in {path})", file=sys.stderr)
     return path
 
@@ -265,9 +269,9 @@ def _run(args: argparse.Namespace) -> int:
     try:
         result = simulate(spec, progress=progress, on_block=announce)
     except Exception as exc:  # outside the loop (building the parts, the summary): no result
-        reason = f"internal error: {type(exc).__name__}: {exc}"
+        reason = _internal(exc)
         write_json_atomic(summary_path, _error_summary(spec, reason))
-        _internal_error(exc, traceback.format_exc(), out)
+        _internal_error(reason, traceback.format_exc(), out)
         return EXIT_INTERNAL
     code = {
         "interrupted": EXIT_INTERRUPTED, "diverged": EXIT_DIVERGED, "error": EXIT_INTERNAL
@@ -297,14 +301,14 @@ def _run(args: argparse.Namespace) -> int:
     except Exception as exc:  # the run is fine, writing its outputs failed: say so in both
         recording_path.unlink(missing_ok=True)
         where = "the summary" if summary_path not in written else "the recording"
-        reason = f"internal error writing {where}: {type(exc).__name__}: {exc}"
+        reason = _internal(exc, f"writing {where}")
         fallback = {**summary, "status": "error", "reason": reason, "partial": True}
         write_json_atomic(summary_path, fallback if summary_path in written else
                           _error_summary(spec, reason))  # fmt: skip
-        _internal_error(exc, traceback.format_exc(), out, reason)
+        _internal_error(reason, traceback.format_exc(), out)
         return EXIT_INTERNAL
     if result.status == "error":
-        _internal_error(RuntimeError(result.reason), result.traceback, out, result.reason)
+        _internal_error(result.reason, result.traceback, out)
     if args.quiet:
         if result.status != "error":
             for reason in why_unsafe(summary):

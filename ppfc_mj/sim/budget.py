@@ -29,7 +29,7 @@ from pathlib import Path
 from ppfc_mj.build import RunSpec
 from ppfc_mj.control.base import controller_class
 from ppfc_mj.errors import PpfcError
-from ppfc_mj.sim.result import PLANT_SERIES
+from ppfc_mj.sim.result import series_shapes
 
 __all__ = ["Estimate", "estimate", "available_memory", "parse_size", "check_fits", "BudgetError"]
 
@@ -85,7 +85,18 @@ class Estimate:
 def _width(spec: RunSpec) -> int:
     """Logged values per drone and row."""
     widths = controller_class(spec.controller_kind).telemetry_widths
-    return sum(PLANT_SERIES.values()) + sum(widths.values())
+    return sum(w for _, w in series_shapes(1, widths).values())
+
+
+def _recording_extra(n: int) -> int:
+    """What the recording adds to the peak of ``n`` drones, bytes."""
+    return REC_BASE + REC_PER_DRONE * n
+
+
+def _peak(n: int, log_bytes: float, recording: bool) -> float:
+    """The model's peak memory of ``n`` drones and ``log_bytes`` of results, bytes."""
+    fixed = MEM_BASE + MEM_PER_DRONE * n + (_recording_extra(n) if recording else 0)
+    return fixed + LOG_FACTOR * log_bytes
 
 
 def estimate(spec: RunSpec, *, recording: bool = True) -> Estimate:
@@ -93,9 +104,6 @@ def estimate(spec: RunSpec, *, recording: bool = True) -> Estimate:
     n, tm = spec.n_drones, spec.timing
     row_bytes = 8 * n * _width(spec)
     log = tm.n_rows * row_bytes
-    peak = MEM_BASE + MEM_PER_DRONE * n + LOG_FACTOR * log
-    if recording:
-        peak += REC_BASE + REC_PER_DRONE * n
     s = spec.scenario
     a, b, c = STEP_US[(s.controller.backend, s.physics.rotor_route)]
     simulate = tm.n_steps * (a + b * n + c * n * n) * 1e-6
@@ -107,7 +115,7 @@ def estimate(spec: RunSpec, *, recording: bool = True) -> Estimate:
         rows=tm.n_rows,
         row_bytes=row_bytes,
         recording=recording,
-        peak_bytes=int(peak),
+        peak_bytes=int(_peak(n, log, recording)),
         log_bytes=log,
         recording_bytes=int(RRD_PER_DRONE * n + RRD_PER_LOG * log) if recording else 0,
         simulate_s=simulate,
@@ -171,8 +179,7 @@ def check_fits(spec: RunSpec, est: Estimate, limit: int, limit_name: str) -> Non
     if est.peak_bytes <= limit:
         return
     s = spec.scenario
-    fixed = est.peak_bytes - LOG_FACTOR * est.log_bytes
-    room = (limit - fixed) / LOG_FACTOR  # bytes of log that would fit
+    room = (limit - _peak(est.n_drones, 0, est.recording)) / LOG_FACTOR  # bytes of log that fit
     hints = []
     if room > est.row_bytes:
         rows = int(room // est.row_bytes)
@@ -182,13 +189,13 @@ def check_fits(spec: RunSpec, est: Estimate, limit: int, limit_name: str) -> Non
         rate = _valid_rate(s.physics.timestep, (rows - 1) / s.duration)
         if rate is not None:
             hints.append(f"--set logging.rate={rate:.10g}")
-    most = _most_drones(spec, est, limit)
+    most = _most_drones(est, limit)
     if most >= 1:
         hints.append(f"--set formation.count={most}" if s.formation is not None
                      else f"{most} drones at most")  # fmt: skip
     fix = "; it fits with " + " or ".join(hints) if hints else "; nothing smaller fits"
     if est.recording:
-        fix += " (--no-record saves " + size(REC_BASE + REC_PER_DRONE * est.n_drones) + ")"
+        fix += f" (--no-record saves {size(_recording_extra(est.n_drones))})"
     where = s.source_file or "<scenario>"
     raise BudgetError(
         f"{where}: the run would need ~{size(est.peak_bytes)} of memory, more than {limit_name} "
@@ -221,18 +228,12 @@ def _floor(x: float) -> str:
     return f"{math.floor(x / p) * p:.6g}"
 
 
-def _most_drones(spec: RunSpec, est: Estimate, limit: int) -> int:
+def _most_drones(est: Estimate, limit: int) -> int:
     """The most drones that fit ``limit`` with this duration and logging rate (bisection)."""
-    per_drone_row = est.row_bytes / est.n_drones
-
-    def peak(n: int) -> float:
-        fixed = MEM_BASE + MEM_PER_DRONE * n
-        if est.recording:
-            fixed += REC_BASE + REC_PER_DRONE * n
-        return fixed + LOG_FACTOR * est.rows * per_drone_row * n
-
+    log_per_drone = est.log_bytes / est.n_drones
     lo, hi = 0, est.n_drones
     while lo < hi:
         mid = (lo + hi + 1) // 2
-        lo, hi = (mid, hi) if peak(mid) <= limit else (lo, mid - 1)
+        fits = _peak(mid, log_per_drone * mid, est.recording) <= limit
+        lo, hi = (mid, hi) if fits else (lo, mid - 1)
     return lo

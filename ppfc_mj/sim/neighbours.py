@@ -67,9 +67,10 @@ class Watch:
 
 def watch_for(initial: np.ndarray, safety_distance: float) -> Watch:
     """The :class:`Watch` of a run whose drones start at ``initial`` ``(n, 3)``."""
-    grid = uses_grid(initial.shape[0])
-    cutoff = cutoff_for(initial, safety_distance) if grid else float("inf")
-    return Watch(watched_pairs(initial), cutoff)
+    if not uses_grid(initial.shape[0]):
+        return Watch(watched_pairs(initial), float("inf"))
+    near = initial_nearest(initial, WATCHED_PER_DRONE)  # once, for the pairs and the cutoff
+    return Watch(_pairs_of(near), _cutoff(initial, near[:, 0], safety_distance))
 
 
 def uses_grid(n: int) -> bool:
@@ -83,8 +84,12 @@ def watched_pairs(pos: np.ndarray) -> np.ndarray:
     n = pos.shape[0]
     if not uses_grid(n):
         return np.stack(np.triu_indices(n, k=1), axis=1).astype(np.int64)
-    near = initial_nearest(pos, WATCHED_PER_DRONE)
-    i = np.repeat(np.arange(n), near.shape[1])
+    return _pairs_of(initial_nearest(pos, WATCHED_PER_DRONE))
+
+
+def _pairs_of(near: np.ndarray) -> np.ndarray:
+    """The pairs ``(i, near[i, k])``, ``i < j`` first, each once, ascending."""
+    i = np.repeat(np.arange(near.shape[0]), near.shape[1])
     pairs = np.stack([np.minimum(i, near.ravel()), np.maximum(i, near.ravel())], axis=1)
     return np.unique(pairs, axis=0).astype(np.int64)
 
@@ -115,7 +120,11 @@ def cutoff_for(pos: np.ndarray, safety_distance: float) -> float:
     n = pos.shape[0]
     if n < 2:
         return 2.0 * safety_distance
-    first = initial_nearest(pos, 1)[:, 0]
+    return _cutoff(pos, initial_nearest(pos, 1)[:, 0], safety_distance)
+
+
+def _cutoff(pos: np.ndarray, first: np.ndarray, safety_distance: float) -> float:
+    """:func:`cutoff_for`, given each drone's nearest drone ``first`` ``(n,)``."""
     widest = float(np.sqrt(((pos - pos[first]) ** 2).sum(-1)).max())
     return float(min(max(1.05 * widest, 2.0 * safety_distance), max(4.0, 16.0 * safety_distance)))
 
