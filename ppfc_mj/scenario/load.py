@@ -27,9 +27,8 @@ from ppfc_mj.scenario.schema import (
     FormationConfig,
     ReferenceConfig,
     Scenario,
-    Seed,
-    _Strict,
 )
+from ppfc_mj.scenario.schema.types import Seed, Strict
 
 __all__ = [
     "parse_scenario",
@@ -45,7 +44,7 @@ SUFFIXES = (".yaml", ".yml")
 """What a scenario file's name ends with, where a folder stands for the scenarios in it."""
 
 
-class _FormationParts(_Strict):
+class _FormationParts(Strict):
     """What a formation is generated from, validated before anything is generated."""
 
     formation: FormationConfig
