@@ -83,6 +83,7 @@ class RunSpec:
     effects: tuple[TruthEffect, ...]
     sensors: SensorModel
     timing: Timing
+    world_series: tuple[str, ...] = ()  # the WORLD_SERIES this run logs (ppfc_mj.sim.result)
 
     @property
     def n_drones(self) -> int:

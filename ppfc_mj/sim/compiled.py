@@ -16,7 +16,7 @@ from ppfc_mj.jitkit import Layout, external
 from ppfc_mj.sim.kernel import BLOCK_START, N_FPAR, N_PAR, ROW, Field, IntField, kernel_for
 from ppfc_mj.sim.neighbours import table_size, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts
-from ppfc_mj.sim.result import PLANT_SERIES, series_shapes
+from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES, series_shapes
 from ppfc_mj.world.plant import DIVERGED_POSITION_M, DIVERGENCE_WARNINGS, SINGULAR_PITCH_DEG
 
 __all__ = ["CompiledBackend"]
@@ -42,7 +42,7 @@ class CompiledBackend:
         n, tm, watch = spec.n_drones, spec.timing, parts.watch
         self.pairs, p, grid = watch.pairs, len(watch.pairs), uses_grid(n)
         widths = type(parts.controller).telemetry_widths
-        shapes = series_shapes(n, widths)
+        shapes = series_shapes(n, widths, spec.world_series)
         self._shapes = shapes
         ins = Inputs.shapes(spec, plant.truth)
         n3, n4 = (n, 3), (n, 4)
@@ -74,6 +74,8 @@ class CompiledBackend:
                 Field.NEAR: (n,),
                 Field.DRONE_MIN: (2, n),
                 Field.SCRATCH: (8,),
+                Field.DOWNWASH: (n, 1),
+                Field.COMM_AGE: (n, 1),
             }
         )
         ints = {
@@ -87,6 +89,7 @@ class CompiledBackend:
             IntField.IN_BREACH: n3,
             IntField.NEW_BREACH: n3,
             IntField.LOG_COLS: (len(PLANT_SERIES),),
+            IntField.WORLD_COLS: (len(WORLD_SERIES),),
             IntField.TEL: (len(compiled.telemetry), 2),
             IntField.WARN_IDS: (len(DIVERGENCE_WARNINGS),),
             IntField.EXT: (7, 3),
@@ -150,6 +153,7 @@ class CompiledBackend:
         cols = dict(zip(shapes, np.cumsum([0, *sizes])[:-1].tolist(), strict=True))
         total = sum(sizes)
         b.iv(IntField.LOG_COLS)[:] = [cols[k] for k in PLANT_SERIES]
+        b.iv(IntField.WORLD_COLS)[:] = [cols.get(k, -1) for k in WORLD_SERIES]  # -1: not logged
         self.controller_buffers = compiled.pack(parts.controller)
         for k, (name, field) in enumerate(compiled.telemetry.items()):
             if self.controller_buffers.fv(field).size != int(np.prod(shapes[name])):

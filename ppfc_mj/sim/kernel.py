@@ -46,7 +46,7 @@ from ppfc_mj.rotation import (
 )
 from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_grid
-from ppfc_mj.sim.result import PLANT_SERIES
+from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES
 from ppfc_mj.world.effects.base import truth_wrench
 from ppfc_mj.world.rotors import clamp, lagged_force, rotor_sum
 from ppfc_mj.world.sensors import corrupt
@@ -59,13 +59,13 @@ Field = IntEnum(  # float fields
     "BODY_RATE M_POSITION M_VELOCITY M_EULER M_EULER_RATE M_ROTATION X_D V_D A_D YAW_D WRENCH "
     "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
-    "DRONE_MIN SCRATCH",
+    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE",
     start=0,
 )
 IntField = IntEnum(  # int fields
     "IntField",
     "PAR ACT_ADR CTRL_LIMITED LIMITED BODY_IDS PAIR_I PAIR_J IN_BREACH NEW_BREACH LOG_COLS TEL "
-    "WARN_IDS EXT PARTNER DRONE_MIN_J CELL HEAD CHAIN",
+    "WARN_IDS EXT PARTNER DRONE_MIN_J CELL HEAD CHAIN WORLD_COLS",
     start=0,
 )
 # Field.PAR: step, runaway distance, sin of the singular pitch, neighbour-search cutoff
@@ -89,6 +89,7 @@ _LOG_ORDER = ("position", "quat_wxyz", "velocity", "euler", "desired_position", 
               "d_true_attitude", "wrench", "rotor_command", "rotor_thrust", "nearest_distance",
               "nearest_partner")  # fmt: skip
 assert tuple(PLANT_SERIES) == _LOG_ORDER, "_log_row writes the plant series in this order"
+assert tuple(WORLD_SERIES) == ("wind", "downwash", "comm_age"), "_log_row: the world series"
 # Rows of IntField.EXT: MuJoCo's arrays (the rotor arrays are the scene's on the wrench route).
 _QPOS, _QVEL, _CTRL, _ACT, _FORCE, _XFRC, _WARN = range(7)
 
@@ -314,6 +315,12 @@ def _log_row(f, ix, cf, ci, b, out, rotor_force):
     near, partner = fv1(f, ix, Field.NEAR), iv1(ix, IntField.PARTNER)
     for i in range(near.shape[0]):
         out[cols[10] + i], out[cols[11] + i] = near[i], partner[i]
+    world = iv1(ix, IntField.WORLD_COLS)  # the world series a run has (-1: not logged)
+    for k, field in ((0, Field.WIND), (1, Field.DOWNWASH), (2, Field.COMM_AGE)):
+        if world[k] >= 0:
+            src = fv1(f, ix, field)
+            for q in range(src.shape[0]):
+                out[world[k] + q] = src[q]
     for k in range(tel.shape[0]):  # the controller's telemetry fields, as they are
         src = fv1(cf, ci, tel[k, 0])
         for q in range(src.shape[0]):

@@ -46,7 +46,7 @@ class NumpyStep:
         spec = parts.spec
         self.parts, self.inputs = parts, Inputs(spec, parts.plant.truth, rng)
         n, rows = spec.n_drones, spec.timing.n_rows
-        shapes = series_shapes(n, type(parts.controller).telemetry_widths)
+        shapes = series_shapes(n, type(parts.controller).telemetry_widths, spec.world_series)
         self.series_buffers = {
             name: np.full((rows, *shape), np.nan) for name, shape in shapes.items()
         }
@@ -151,6 +151,8 @@ class NumpyStep:
         out["rotor_thrust"][row] = plant.rotor_thrusts()
         out["nearest_distance"][row, :, 0] = self.near
         out["nearest_partner"][row, :, 0] = self.partner
+        for name in p.spec.world_series:  # the world's effects' values (Plant.world)
+            out[name][row] = plant.world[name]
         for name, value in p.controller.telemetry().items():
             out[name][row] = value
         self.rows += 1

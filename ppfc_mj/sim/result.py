@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -12,7 +12,7 @@ if TYPE_CHECKING:
     from ppfc_mj.build import RunSpec
     from ppfc_mj.scenario import Scenario
 
-__all__ = ["SafetyEvent", "RunResult", "PLANT_SERIES", "series_shapes"]
+__all__ = ["SafetyEvent", "RunResult", "PLANT_SERIES", "WORLD_SERIES", "series_shapes"]
 
 PLANT_SERIES: dict[str, int] = {
     "position": 3,  # m, world
@@ -28,12 +28,25 @@ PLANT_SERIES: dict[str, int] = {
     "nearest_distance": 1,  # m, to the nearest other drone (inf: none within the cutoff)
     "nearest_partner": 1,  # which drone that is (-1: none), as a float in the log
 }
-"""Series every run logs (values per drone); the controller's telemetry follows them."""
+"""Series every run logs (values per drone); the world's series and the controller's telemetry
+follow them."""
+
+WORLD_SERIES: dict[str, int] = {
+    "wind": 3,  # m/s, world: the wind at each drone (truth.wind)
+    "downwash": 1,  # N: the downward force of the drones above (truth.downwash)
+    "comm_age": 1,  # s: age of the oldest neighbour message a drone holds (communication)
+}
+"""Series of the world's effects, logged only in runs that have the effect
+(``RunSpec.world_series``), in this order."""
 
 
-def series_shapes(n: int, telemetry_widths: Mapping[str, int]) -> dict[str, tuple[int, int]]:
-    """Per-row shape of every logged series of a run of ``n`` drones, in log order."""
-    return {name: (n, w) for name, w in {**PLANT_SERIES, **telemetry_widths}.items()}
+def series_shapes(
+    n: int, telemetry_widths: Mapping[str, int], world: Sequence[str] = ()
+) -> dict[str, tuple[int, int]]:
+    """Per-row shape of every logged series of a run of ``n`` drones, in log order: the plant's,
+    the world series named in ``world`` (:data:`WORLD_SERIES` order), the telemetry."""
+    present = {name: w for name, w in WORLD_SERIES.items() if name in world}
+    return {name: (n, w) for name, w in {**PLANT_SERIES, **present, **telemetry_widths}.items()}
 
 
 @dataclass(frozen=True)

@@ -71,6 +71,8 @@ class Plant:
         state: the :class:`DroneState` that :meth:`read` refreshes in place.
         force_world: ``(n, 3)`` true external force applied last (effects), world frame, N.
         torque_body: ``(n, 3)`` true external torque applied last, body frame, N m.
+        world: the values of the world series of the run (``ppfc_mj.sim.result.WORLD_SERIES``)
+            by name, ``(n, w)`` each, as the effects set them last.
     """
 
     def __init__(self, scene: Scene, truth: Truth) -> None:
@@ -87,6 +89,7 @@ class Plant:
         self.force_world = np.zeros((n, 3))
         self.torque_body = np.zeros((n, 3))
         self.torque_world = np.zeros((n, 3))
+        self.world: dict[str, np.ndarray] = {}
         self._qpos = scene.qpos_view()
         self._qvel = scene.qvel_view()
         self._body_ids = scene.body_ids
