@@ -26,7 +26,7 @@ import numpy as np
 
 from ppfc_mj.build import RunSpec
 
-__all__ = ["BoundReport", "Certificate", "certify"]
+__all__ = ["BoundReport", "Certificate", "certify", "model_mismatch"]
 
 
 @dataclass(frozen=True)
@@ -220,9 +220,31 @@ def _caveats(spec: RunSpec) -> tuple[str, ...]:
             "on_breach: continue: after a breach the errors are outside their funnels and the "
             "bounds say nothing from then on"
         )
+    mismatch = model_mismatch(spec)
+    if mismatch:
+        out.append(
+            f"the controller's model of the airframe is not the true one ({mismatch}): the "
+            "funnel holds only as far as the observers absorb the difference"
+        )
     if spec.timing.every_ctrl > 1:
         out.append(
             f"the controller acts every {spec.timing.every_ctrl} physics steps: between its "
             "instants the error is not checked"
         )
     return tuple(out)
+
+
+def model_mismatch(spec: RunSpec) -> str:
+    """How the controller's model (``controller.model``) differs from the true airframes, in
+    words (``"mass 0.8 kg believed, 1 kg true"``), or ``""`` when it is the truth."""
+    ctx, out = spec.controller_context, []
+    for name, unit, believed, true in (
+        ("mass", "kg", ctx.mass, spec.mass),
+        ("inertia", "kg m^2", ctx.inertia, spec.inertia),
+    ):
+        if not np.array_equal(believed, true):
+            b = np.unique(believed, axis=0)
+            t = np.unique(true, axis=0)
+            words = [", ".join(f"{np.round(v, 6).tolist()}" for v in x) for x in (b, t)]
+            out.append(f"{name} {words[0]} {unit} believed, {words[1]} {unit} true")
+    return "; ".join(out)

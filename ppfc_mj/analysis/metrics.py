@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ppfc_mj.analysis.certificate import certify
+from ppfc_mj.analysis.certificate import certify, model_mismatch
 from ppfc_mj.provenance import VERSION, versions
 from ppfc_mj.sim.result import RunResult
 
@@ -82,6 +82,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
     summary: dict[str, Any] = {
         "scenario": s.name,
         "controller": result.spec.controller_kind,
+        "controller_model": model_mismatch(result.spec) or None,
         "seed": s.seed,
         "source_file": s.source_file,
         "overrides": list(s.overrides),

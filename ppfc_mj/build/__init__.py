@@ -153,7 +153,11 @@ def build(s: Scenario) -> RunSpec:
         first = (str(exc).strip().splitlines() or [""])[0]
         raise _err(s, "controller.params", f"{kind}.params_from raised "
                    f"{type(exc).__name__}: {first}") from None  # fmt: skip
-    context = ControllerContext(topo, fun, mass, inertia, ph.gravity, 1.0 / ph.control_rate)
+    n, believed = len(mass), s.controller.model  # what the controller believes (default: truth)
+    nominal_mass = mass if believed.mass is None else np.full_like(mass, believed.mass)
+    nominal_inertia = inertia if believed.inertia is None else np.tile(believed.inertia, (n, 1))
+    context = ControllerContext(topo, fun, nominal_mass, nominal_inertia, ph.gravity,
+                                1.0 / ph.control_rate)  # fmt: skip
     return RunSpec(
         scenario=s,
         platforms=platforms,
@@ -198,7 +202,7 @@ def _controller(s: Scenario) -> type[Controller]:
 def _platforms(s: Scenario) -> tuple[Platform, ...]:
     """One :class:`Platform` per drone: the scenario's ``platform`` with per-drone overrides."""
     try:
-        default = Platform(**s.platform.model_dump())
+        default = Platform(**s.platform.model_dump(exclude={"preset"}))
     except PlatformError as exc:
         raise _err(s, f"platform.{exc.key}", exc.reason) from None
     out = []

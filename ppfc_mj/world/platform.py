@@ -11,7 +11,14 @@ from dataclasses import dataclass
 
 from ppfc_mj.errors import PlatformError
 
-__all__ = ["Platform", "PAPER_PLATFORM", "REALISTIC_PLATFORM", "HULL_HALF_HEIGHT_M"]
+__all__ = [
+    "Platform",
+    "PAPER_PLATFORM",
+    "REALISTIC_PLATFORM",
+    "CRAZYFLIE2_PLATFORM",
+    "PRESETS",
+    "HULL_HALF_HEIGHT_M",
+]
 
 HULL_HALF_HEIGHT_M = 0.02
 """Half height of the collision hull (a flat cylinder), m: the scene writes it into every drone's
@@ -123,3 +130,25 @@ REALISTIC_PLATFORM = Platform(
     motor_time_constant=0.03,
 )
 """A physical 1 kg quadrotor: small inertia, rotors within [0, 6] N, 30 ms motor lag."""
+
+CRAZYFLIE2_PLATFORM = Platform(
+    mass=0.027,
+    inertia=(1.4e-5, 1.4e-5, 2.17e-5),
+    arm_length=0.0397,
+    yaw_coefficient=7.94e-12 / 3.16e-10,  # km / kf of cf2x.urdf: 0.0251 m
+    rotor_radius=0.0231,
+    thrust_min=0.0,
+    thrust_max=2.25 * 0.027 * 9.81 / 4,  # thrust-to-weight 2.25: 0.149 N per rotor
+    motor_time_constant=0.02,
+)
+"""Bitcraze's Crazyflie 2.x as gym-pybullet-drones' ``cf2x.urdf`` gives it (mass, inertia, arm,
+propeller radius, ``kf``, ``km``, thrust-to-weight 2.25); the 20 ms motor lag is not in the
+URDF (its rotors are instantaneous): an assumption of the order of brushed coreless motors.
+Sources and a second identification (Foerster 2015): ``docs/platforms.md``."""
+
+PRESETS: dict[str, Platform] = {
+    "paper": PAPER_PLATFORM,
+    "quad_1kg": REALISTIC_PLATFORM,
+    "crazyflie2": CRAZYFLIE2_PLATFORM,
+}
+"""The named airframes of ``platform.preset`` (``docs/platforms.md``)."""

@@ -39,6 +39,24 @@ class NetworkConfig(Strict):
     attitude_width: PosFloat = 1.0
 
 
+class ModelConfig(Strict):
+    """``controller.model``: the mass and inertia every drone's controller believes it has
+    (``null``: the true ones, each drone its own), to study parametric error; the plant keeps
+    the true values."""
+
+    mass: PosFloat | None = None  # kg
+    inertia: Vec3 | None = None  # kg m^2, per-axis
+
+    _axis = field_validator("inertia", mode="before")(per_axis)
+
+    @field_validator("inertia")
+    @classmethod
+    def _positive(cls, v: Vec3 | None) -> Vec3 | None:
+        if v is not None and any(x <= 0 for x in v):
+            raise ValueError("every principal moment must be > 0")
+        return v
+
+
 class CommandFilterConfig(Strict):
     natural_frequency: PosFloat = 50.0
     damping: PosFloat = 1.0
@@ -138,6 +156,7 @@ class ControllerConfig(Strict):
     command_filter: CommandFilterConfig = CommandFilterConfig()
     roll_pitch_yaw: Literal["reference", "measured"] = "reference"
     attitude_model: Literal["paper", "rigid_body"] = "paper"
+    model: ModelConfig = ModelConfig()  # what the controller believes of the airframe
     # The baselines' gain blocks, and a user controller's parameters.
     pid: PIDConfig = PIDConfig()
     smc: SMCConfig = SMCConfig()

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+import dataclasses
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from ppfc_mj.scenario.schema.types import (
     Float,
@@ -14,6 +15,7 @@ from ppfc_mj.scenario.schema.types import (
     Vec3,
     per_axis,
 )
+from ppfc_mj.world.platform import PRESETS
 
 __all__ = [
     "PhysicsConfig",
@@ -33,7 +35,15 @@ class PhysicsConfig(Strict):
     rotor_route: Literal["actuators", "wrench"] = "actuators"
 
 
+PresetName = Literal["paper", "quad_1kg", "crazyflie2"]
+assert set(PresetName.__args__) == set(PRESETS), "platform.preset names the PRESETS"
+
+
 class PlatformConfig(Strict):
+    """``platform``: a named airframe (``preset``, ``docs/platforms.md``) and the keys that
+    override it; every key a file leaves out comes from the preset (the paper's by default)."""
+
+    preset: PresetName = "paper"
     mass: Float = 1.0
     inertia: Vec3 = (1.25, 1.25, 2.5)
     arm_length: Float = 0.1
@@ -44,6 +54,17 @@ class PlatformConfig(Strict):
     motor_time_constant: Float = 0.0
 
     _axis = field_validator("inertia", mode="before")(per_axis)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_preset(cls, data: Any) -> Any:
+        """Fill the keys the file does not give from the preset."""
+        if not isinstance(data, dict):
+            return data
+        preset = PRESETS.get(data.get("preset", "paper"))
+        if preset is None:  # the Literal reports it, with the valid names
+            return data
+        return {**dataclasses.asdict(preset), **data}
 
 
 class PlatformOverride(Strict):
