@@ -1,0 +1,45 @@
+# The paper's simulation on Crazyflie 2.x airframes: Table 2 initial conditions, the paper's gains.
+name: crazyflie_formation
+description: >-
+  The paper's formation flown by four Crazyflie 2.x (27 g, rotors within [0, 0.149] N, 20 ms
+  motor lag: platform.preset crazyflie2) with the paper's gains; the disturbances scaled to the
+  airframe (the paper's accelerations: force by the mass, torque by the inertia).
+duration: 40.0
+seed: 0
+physics: {timestep: 0.001, control_rate: 1000, gravity: 9.8, floor_collisions: false}
+platform: {preset: crazyflie2}
+truth:                        # Table 1: Delta_f1 = -0.01 X_dot, Delta_f2 = -0.012 Xi_dot, 0.1 sin(t)
+  linear_drag: 0.01
+  angular_drag: 0.012
+  force: [{amplitude: 0.0027, frequency: 1.0}]   # 0.1 m/s^2 on 27 g
+  # 0.1 sin(t) rad/s^2 as in the paper's attitude model: I * 0.1 N m
+  torque: [{amplitude: [1.4e-6, 1.4e-6, 2.17e-6], frequency: 1.0}]
+reference:                    # X_Ld = [2 sin t, 2 cos t, t], psi_d = sin t
+  path: {kind: helix, radius: 2.0, angular_rate: 1.0, climb_rate: 1.0}
+  yaw: {kind: sine, amplitude: 1.0, frequency: 1.0}
+drones:                       # Table 2; a straight line 0.4 m apart along -x
+  - {position: [2.0, 2.0, 0.0],   offset: [0.0, 0, 0]}
+  - {position: [1.7, 1.7, 0.0],   offset: [-0.4, 0, 0], velocity: [0.3, 0.3, 0], attitude_deg: [10, 10, 10]}
+  - {position: [1.25, 1.25, 0.0], offset: [-0.8, 0, 0], velocity: [0.2, 0.2, 0], attitude_deg: [20, 20, 20]}
+  - {position: [0.85, 0.85, 0.0], offset: [-1.2, 0, 0], velocity: [0.1, 0.1, 0], attitude_deg: [30, 30, 30]}
+topology:                     # leader pinned; leader -> followers 1 and 3; followers 1 <-> 2
+  pinning: [1, 1, 0, 1]
+  edges: [{receiver: 1, sender: 2, both_ways: true}]
+funnel: {rho0: 2.75, rho_inf: 0.2, decay: 1.0}   # the one change from paper.yaml
+controller:
+  kp1: [2, 2, 1]
+  kp2: [10, 1, 0.4]
+  ka1: [2, 2, 2]
+  ka2: [20, 50, 30]
+  beta_position: 0.5
+  beta_attitude: 0.5
+  width_position: 0.5
+  width_attitude: 0.5
+  observer: {enabled: true, gain_position: 250, gain_attitude: 250}
+  network: {enabled: true, scale: 250, gamma: 1, leakage: 2}
+  command_filter: {natural_frequency: 50, damping: 1.0}
+safety: {distance: 0.25}
+logging: {rate: 100}
+expect:                       # measured: the paper's gains fly a Crazyflie formation safely
+  safe: true
+  min_distance_m: {min: 0.25}
