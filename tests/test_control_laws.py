@@ -24,6 +24,7 @@ from ppfc_mj.control.laws.position import (
 )
 from ppfc_mj.control.ppfc import NetworkParams, PPFCGains, PPFController
 from ppfc_mj.control.topology import Topology
+from ppfc_mj.world.comm import Channel, ChannelSpec
 
 G = 9.8
 E3 = np.array([0.0, 0.0, 1.0])
@@ -451,8 +452,8 @@ def test_controller_without_observer_settles_where_theory_says() -> None:
 
 
 def test_distributed_coupling_converges_to_the_inverse() -> None:
-    """At a frozen state the distributed variant (h_ii and the neighbours' last accelerations,
-    a Jacobi iteration) reaches the same thrust as ``H^-1``."""
+    """At a frozen state the distributed variant (h_ii and the neighbours' last accelerations
+    over a perfect channel, a Jacobi iteration) reaches the same thrust as ``H^-1``."""
     rng = np.random.default_rng(47)
     n = 4
     shape = (n, 3)
@@ -460,14 +461,16 @@ def test_distributed_coupling_converges_to_the_inverse() -> None:
     args = dict(mass=np.ones(n), inertia=np.ones(shape), gravity=G, dt=1e-3)
     inv = make_ppfc(paper_topology(), funnel, PPFCGains(coupling="inverse"), **args)
     dist = make_ppfc(paper_topology(), funnel, PPFCGains(coupling="distributed"), **args)
+    channel = Channel(ChannelSpec.of(paper_topology().coupling, 1e-3))
     x, v = rng.uniform(-0.1, 0.1, shape), rng.uniform(-0.1, 0.1, shape)
     euler = rng.uniform(-0.1, 0.1, shape)
     zeros = np.zeros(shape)
-    state = (measurement(x, v, euler, zeros),
-             desired(zeros, zeros, zeros, np.zeros(n), np.zeros(n), np.zeros(n)))  # fmt: skip
-    ref = inv.compute(0.5, *state)[:, 0].copy()
-    for _ in range(80):
-        u1 = dist.compute(0.5, *state)[:, 0].copy()
+    meas = measurement(x, v, euler, zeros)
+    want = desired(zeros, zeros, zeros, np.zeros(n), np.zeros(n), np.zeros(n))
+    ref = inv.compute(0.5, meas, want)[:, 0].copy()
+    for c in range(80):
+        meas.received = channel.exchange(c, np.hstack([x, v, dist.coupled_accel]))
+        u1 = dist.compute(0.5, meas, want)[:, 0].copy()
     np.testing.assert_allclose(u1, ref, rtol=1e-9)
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from ppfc_mj import reference
 from ppfc_mj.build.checks import (
+    check_communication,
     check_expectations,
     check_heading,
     check_initial_spacing,
@@ -39,6 +40,7 @@ from ppfc_mj.control.laws.funnel import Funnel
 from ppfc_mj.control.topology import Topology, TopologyError
 from ppfc_mj.errors import PlatformError, ScenarioError
 from ppfc_mj.scenario import Scenario
+from ppfc_mj.world.comm import ChannelSpec
 from ppfc_mj.world.effects import TruthEffect, build_effects
 from ppfc_mj.world.platform import Platform
 from ppfc_mj.world.sensors import SensorModel, sensor_kinds
@@ -84,6 +86,7 @@ class RunSpec:
     sensors: SensorModel
     timing: Timing
     world_series: tuple[str, ...] = ()  # the WORLD_SERIES this run logs (ppfc_mj.sim.result)
+    channel: ChannelSpec | None = None  # the drones' channel (distributed coupling only)
 
     @property
     def n_drones(self) -> int:
@@ -111,6 +114,7 @@ def build(s: Scenario) -> RunSpec:
     check_rates(s)
     check_reference(s)
     check_expectations(s)
+    coupling, delay_steps, every = check_communication(s)
     platforms = _platforms(s)
     check_initial_spacing(s, platforms)
     topo = _topology(s)
@@ -144,7 +148,7 @@ def build(s: Scenario) -> RunSpec:
     kind = s.controller.kind
     cls = _controller(s)
     try:
-        params = cls.params_from(s.controller.model_dump())
+        params = cls.params_from({**s.controller.model_dump(), "coupling": coupling})
     except ValueError as exc:
         raise _err(s, "controller", str(exc)) from None
     except Exception as exc:  # a user's controller (module:Class) failed to read its block
@@ -154,6 +158,10 @@ def build(s: Scenario) -> RunSpec:
         raise _err(s, "controller.params", f"{kind}.params_from raised "
                    f"{type(exc).__name__}: {first}") from None  # fmt: skip
     context = ControllerContext(topo, fun, mass, inertia, ph.gravity, 1.0 / ph.control_rate)
+    channel = None
+    if coupling == "distributed":  # perfect without a communication block
+        loss = s.communication.loss if s.communication is not None else 0.0
+        channel = ChannelSpec.of(topo.coupling, timing.control_dt, delay_steps, every, loss)
     return RunSpec(
         scenario=s,
         platforms=platforms,
@@ -168,6 +176,8 @@ def build(s: Scenario) -> RunSpec:
         effects=build_effects(s.truth.model_dump(), mass, inertia),
         sensors=sensor_kinds()[s.sensors.kind].from_config(s.sensors.model_dump()),
         timing=timing,
+        world_series=("comm_age",) if s.communication is not None else (),
+        channel=channel,
     )
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ppfc_mj.control.laws.command_filter import stability_limit
@@ -14,6 +16,7 @@ from ppfc_mj.world.platform import HULL_HALF_HEIGHT_M, Platform
 
 __all__ = [
     "check_rates",
+    "check_communication",
     "check_reference",
     "check_expectations",
     "check_heading",
@@ -46,6 +49,46 @@ def check_rates(s: Scenario) -> None:
             f"natural_frequency / control_rate = {wn_dt:.3g} must be < {limit:.3g} "
             "for a stable filter",
         )  # fmt: skip
+
+
+def check_communication(s: Scenario) -> tuple[str, int, int]:
+    """``controller.coupling`` resolved (``null``: ``distributed`` with a ``communication``
+    block, else ``inverse``) and the channel's delay and message period in control steps:
+    ``(coupling, k, every)``. The delay is a whole number of control periods (within 1e-9 s),
+    the rate divides the control rate, and inverse coupling does not fly over a channel."""
+    comm, control_rate = s.communication, s.physics.control_rate
+    given = s.controller.coupling
+    if comm is None:
+        return given or "inverse", 0, 1
+    if given == "inverse":
+        raise _err(
+            s, "controller.coupling",
+            "inverse needs every drone's current state at once (H^-1) and cannot fly over the "
+            "communication channel: remove the key or set it to distributed",
+        )  # fmt: skip
+    period = 1.0 / control_rate
+    k = round(comm.delay / period)
+    if abs(comm.delay - k * period) > 1e-9:
+        low = math.floor(comm.delay / period)
+        raise _err(
+            s, "communication.delay",
+            f"{comm.delay:g} s is not a whole number of control periods ({period:g} s at "
+            f"{control_rate:g} Hz); nearest: {low * period:g} s or {(low + 1) * period:g} s",
+        )  # fmt: skip
+    every = 1
+    if comm.rate is not None:
+        ratio = control_rate / comm.rate
+        every = round(ratio)
+        if ratio < 1.0 - 1e-9 or abs(ratio - every) > 1e-6:
+            low, high = max(1, math.floor(ratio)), max(1, math.ceil(ratio))
+            near = sorted({control_rate / high, control_rate / low}, reverse=True)
+            raise _err(
+                s, "communication.rate",
+                f"{comm.rate:g} Hz does not divide the control rate {control_rate:g} Hz "
+                f"(control_rate / a whole number); nearest: "
+                + " or ".join(f"{r:g} Hz" for r in near),
+            )  # fmt: skip
+    return "distributed", int(k), int(every)
 
 
 def check_reference(s: Scenario) -> None:

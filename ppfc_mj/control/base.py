@@ -65,12 +65,17 @@ def required_telemetry_fields(fields: type[IntEnum], **own: IntEnum) -> dict[str
 
 @dataclass
 class Measurement:
-    """What the drones' sensors report at one control step.
+    """What the drones' sensors report at one control step, and what they received.
 
     Attributes:
         position, velocity: ``(n, 3)`` world frame, m and m/s.
         euler, euler_rate: ``(n, 3)`` ZYX Euler angles (rad) and their rates (rad/s).
         rotation: ``(n, 3, 3)`` body -> world rotation consistent with ``euler``.
+        received: ``(n, 9)`` with distributed coupling (``controller.coupling: distributed``,
+            implied by ``communication``): drone ``i``'s sums ``sum_{j != i} h_ij m_ij`` over
+            the neighbour messages it holds, ``m_j = [X_tilde_j, X_tilde_dot_j, a_j]``
+            (tracking error ``X - X_d`` m, its rate m/s, the last coupled acceleration m/s^2;
+            :mod:`ppfc_mj.world.comm`); ``None`` with inverse coupling.
     """
 
     position: np.ndarray
@@ -78,6 +83,7 @@ class Measurement:
     euler: np.ndarray
     euler_rate: np.ndarray
     rotation: np.ndarray
+    received: np.ndarray | None = None
 
 
 @dataclass
@@ -128,13 +134,17 @@ class CompiledController:
         pack: ``pack(controller) -> Layout``: the controller's buffers, filled from the numpy
             controller's parameters and state (so both backends start from the same objects).
         compute: a :func:`~ppfc_mj.lawkit.compiled_part`
-            ``compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)``:
-            desired ``(n, 3)`` position, velocity, acceleration and ``(n, 3)`` ``[psi_d,
-            psi_d_dot, psi_d_ddot]``, the measurement, the ``(n, 4)`` wrench to write; ``cf``,
-            ``ci`` the controller's buffers.
+            ``compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrench,
+            cf, ci)``: desired ``(n, 3)`` position, velocity, acceleration and ``(n, 3)``
+            ``[psi_d, psi_d_dot, psi_d_ddot]``, the measurement, ``received`` ``(n, 9)`` (what
+            :attr:`Measurement.received` holds; zeros with inverse coupling), the ``(n, 4)``
+            wrench to write; ``cf``, ``ci`` the controller's buffers.
         commit: ``commit(applied, rot, cf, ci)`` with the ``(n, 4)`` applied wrench.
         telemetry: series name -> the float field holding it, ``(n, k)``.
         breach: the int field holding the ``(n, 3)`` funnel-breach flags of the last step.
+        coupled: the float field holding the ``(n, 3)`` coupled acceleration ``X_tilde_ddot``
+            of the last step, which the channel sends as ``a_i`` (:mod:`ppfc_mj.world.comm`);
+            ``None``: the controller sends zeros.
     """
 
     pack: Callable[[Any], Any]
@@ -142,6 +152,7 @@ class CompiledController:
     commit: Callable[..., None]
     telemetry: Mapping[str, IntEnum]
     breach: IntEnum
+    coupled: IntEnum | None = None
 
 
 class Controller(ABC):
@@ -151,6 +162,10 @@ class Controller(ABC):
         kind: the ``controller.kind`` it is registered under.
         telemetry_widths: telemetry series name -> values per drone (logged every log step).
         breach: ``(n, 3)`` True where the last :meth:`compute` found ``|E| >= rho``.
+        coupled_accel: optional, ``(n, 3)`` m/s^2: each drone's coupled acceleration
+            ``X_tilde_ddot`` of the last :meth:`compute`, which the drones send their
+            neighbours with distributed coupling (``a_i`` of :mod:`ppfc_mj.world.comm`); a
+            controller without it sends zeros.
     """
 
     kind: ClassVar[str] = ""

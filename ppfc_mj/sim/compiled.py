@@ -17,6 +17,7 @@ from ppfc_mj.sim.kernel import BLOCK_START, N_FPAR, N_PAR, ROW, Field, IntField,
 from ppfc_mj.sim.neighbours import table_size, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES, series_shapes
+from ppfc_mj.world.comm import MESSAGE
 from ppfc_mj.world.plant import DIVERGED_POSITION_M, DIVERGENCE_WARNINGS, SINGULAR_PITCH_DEG
 
 __all__ = ["CompiledBackend"]
@@ -46,6 +47,9 @@ class CompiledBackend:
         self._shapes = shapes
         ins = Inputs.shapes(spec, plant.truth)
         n3, n4 = (n, 3), (n, 4)
+        channel = spec.channel
+        edges = 0 if channel is None else channel.n_edges
+        depth = 0 if channel is None else channel.delay_steps + 1
         floats = {field: n3 for field in Field}
         floats.update(
             {
@@ -76,6 +80,11 @@ class CompiledBackend:
                 Field.SCRATCH: (8,),
                 Field.DOWNWASH: (n, 1),
                 Field.COMM_AGE: (n, 1),
+                Field.COMM_RECEIVED: (n, MESSAGE),
+                Field.COMM_SENT: (depth, n, MESSAGE),
+                Field.COMM_HELD: (edges, MESSAGE),
+                Field.COMM_WEIGHT: (edges,),
+                Field.COMM_ARRIVALS: ins["arrivals"],
             }
         )
         ints = {
@@ -98,11 +107,21 @@ class CompiledBackend:
             IntField.CELL: (n, 3) if grid else (0, 3),
             IntField.HEAD: (table_size(n),) if grid else (0,),
             IntField.CHAIN: (n,) if grid else (0,),
+            IntField.COMM_PAR: (4,),
+            IntField.COMM_PTR: (n + 1,),
+            IntField.COMM_SENDER: (edges,),
+            IntField.COMM_HELD_STEP: (edges,),
         }
         b = self.buffers = Layout(floats, ints)
         self.inputs = Inputs(
-            spec, plant.truth, rng, b.fv(Field.REF), b.fv(Field.EXO), b.fv(Field.NOISE)
-        )
+            spec, plant.truth, rng, b.fv(Field.REF), b.fv(Field.EXO), b.fv(Field.NOISE),
+            b.fv(Field.COMM_ARRIVALS),
+        )  # fmt: skip
+        if channel is not None:  # the channel's edges and [active, k, every, lossy]
+            b.iv(IntField.COMM_PAR)[:] = [1, channel.delay_steps, channel.every, channel.lossy]
+            b.iv(IntField.COMM_PTR)[:] = channel.ptr
+            b.iv(IntField.COMM_SENDER)[:] = channel.sender
+            b.fv(Field.COMM_WEIGHT)[:] = channel.weight
         b.fv(Field.PAR)[:] = [
             tm.dt, DIVERGED_POSITION_M, np.sin(np.radians(SINGULAR_PITCH_DEG)), watch.cutoff
         ]  # fmt: skip

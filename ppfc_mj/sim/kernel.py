@@ -4,7 +4,8 @@ It does what :class:`~ppfc_mj.sim.numpy_step.NumpyStep` does, in the same order 
 through the same laws, drone by drone: the rotors' state after the previous ``mj_step`` (wrench
 route), the state read-out, the watched pairs' minima, every drone's nearest neighbour and its
 minimum (:mod:`ppfc_mj.sim.neighbours`), the divergence check; on control
-steps the desired states, the measurement, the controller's compiled ``compute``, the mixer, the
+steps the desired states, the measurement, the channel's messages (distributed coupling,
+:func:`ppfc_mj.world.comm.exchange`), the controller's compiled ``compute``, the mixer, the
 rotor commands, the measured rotor thrusts and the controller's ``commit``; the truth effects,
 the logged row and the wrench route's rotor wrench. Python keeps ``mj_step``, contacts and
 events. This module holds only the buffer layout and that order: every formula is a law.
@@ -47,6 +48,7 @@ from ppfc_mj.rotation import (
 from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_grid
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES
+from ppfc_mj.world.comm import exchange
 from ppfc_mj.world.effects.base import truth_wrench
 from ppfc_mj.world.rotors import clamp, lagged_force, rotor_sum
 from ppfc_mj.world.sensors import corrupt
@@ -59,13 +61,15 @@ Field = IntEnum(  # float fields
     "BODY_RATE M_POSITION M_VELOCITY M_EULER M_EULER_RATE M_ROTATION X_D V_D A_D YAW_D WRENCH "
     "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
-    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE",
+    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE COMM_RECEIVED COMM_SENT COMM_HELD COMM_WEIGHT "
+    "COMM_ARRIVALS COMM_NO_ACCEL",
     start=0,
 )
 IntField = IntEnum(  # int fields
     "IntField",
     "PAR ACT_ADR CTRL_LIMITED LIMITED BODY_IDS PAIR_I PAIR_J IN_BREACH NEW_BREACH LOG_COLS TEL "
-    "WARN_IDS EXT PARTNER DRONE_MIN_J CELL HEAD CHAIN WORLD_COLS",
+    "WARN_IDS EXT PARTNER DRONE_MIN_J CELL HEAD CHAIN WORLD_COLS COMM_PAR COMM_PTR COMM_SENDER "
+    "COMM_HELD_STEP",
     start=0,
 )
 # Field.PAR: step, runaway distance, sin of the singular pitch, neighbour-search cutoff
@@ -204,6 +208,27 @@ def _desired_and_measured(f, ix, b, chunk, noisy):
              r[2, 2]) = euler_to_rotation(e[i, 0], e[i, 1], e[i, 2])  # fmt: skip
         else:
             r[:, :] = rot[i]
+
+
+@njit
+def _channel(f, ix, cf, ci, c, row, coupled_field):
+    """The channel's control step ``c`` (arrival flags of the block's ``row``): the messages of
+    the measurement, the desired states and the controller's last coupled acceleration."""
+    sent, held = (
+        fv3(f, ix, Field.COMM_SENT, iv1(ix, IntField.PAR)[_N], 9),
+        fv2(f, ix, Field.COMM_HELD, 9),
+    )
+    accel = (fv2(cf, ci, coupled_field, 3) if coupled_field >= 0
+             else fv2(f, ix, Field.COMM_NO_ACCEL, 3))  # fmt: skip
+    par, arrivals = iv1(ix, IntField.COMM_PAR), fv1(f, ix, Field.COMM_ARRIVALS)
+    edges = held.shape[0]
+    arrived = arrivals[row * edges : (row + 1) * edges] if par[3] else arrivals[:0]
+    exchange(c, fv2(f, ix, Field.M_POSITION, 3), fv2(f, ix, Field.X_D, 3),
+             fv2(f, ix, Field.M_VELOCITY, 3), fv2(f, ix, Field.V_D, 3), accel, arrived, par,
+             iv1(ix, IntField.COMM_PTR), iv1(ix, IntField.COMM_SENDER),
+             fv1(f, ix, Field.COMM_WEIGHT), sent, held, iv1(ix, IntField.COMM_HELD_STEP),
+             fv2(f, ix, Field.COMM_RECEIVED, 9), fv2(f, ix, Field.COMM_AGE, 1),
+             fv1(f, ix, Field.PAR)[_DT] * iv1(ix, IntField.PAR)[_EVERY_CTRL])  # fmt: skip
 
 
 @njit
@@ -355,7 +380,7 @@ def _rotors(f, ix, ctrl, act, xfrc):
             xfrc[ids[i], 3 + c] = tw[i, c] + torque[c]
 
 
-def _make(compute, commit, breach_field: int):
+def _make(compute, commit, breach_field: int, coupled_field: int):
     def make(law_version: int):
         def closed_loop_step(k, f, ix, cf, ci, log):
             """Physics step ``k`` around ``mj_step``; :class:`Code` bits (``k < 0``: the law
@@ -387,6 +412,9 @@ def _make(compute, commit, breach_field: int):
             code = 0
             if k % qp[_EVERY_CTRL] == 0 and k < qp[_STEPS]:
                 _desired_and_measured(f, ix, b, b // qp[_EVERY_CTRL], qp[_NOISY] != 0)
+                if iv1(ix, IntField.COMM_PAR)[0]:  # distributed coupling: the messages
+                    _channel(f, ix, cf, ci, k // qp[_EVERY_CTRL], b // qp[_EVERY_CTRL],
+                             coupled_field)  # fmt: skip
                 rot = fv3(f, ix, Field.M_ROTATION, 3, 3)
                 compute(
                     t,
@@ -399,6 +427,7 @@ def _make(compute, commit, breach_field: int):
                     fv2(f, ix, Field.M_EULER, 3),
                     fv2(f, ix, Field.M_EULER_RATE, 3),
                     rot,
+                    fv2(f, ix, Field.COMM_RECEIVED, 9),
                     fv2(f, ix, Field.WRENCH, 4),
                     cf,
                     ci,
@@ -440,7 +469,12 @@ def kernel_for(compiled: CompiledController) -> CompiledStep:
     key = (compiled.compute.__module__, compiled.compute.__qualname__)
     if key not in _KERNELS:
         _KERNELS[key] = CompiledStep(
-            _make(compiled.compute, compiled.commit, int(compiled.breach)),
+            _make(
+                compiled.compute,
+                compiled.commit,
+                int(compiled.breach),
+                -1 if compiled.coupled is None else int(compiled.coupled),
+            ),  # fmt: skip
             "closed-loop kernel",
             sys.modules[__name__],
             sys.modules[compiled.compute.__module__],

@@ -3,10 +3,10 @@
 :meth:`NumpyStep.step` does, for every drone at once, what the compiled kernel does
 (:mod:`ppfc_mj.sim.compiled`), in the same order and through the same laws: the state after the
 previous ``mj_step``, the watched pairs' minima, every drone's nearest neighbour and its
-minimum, the divergence check; on control steps
-the measurement, the controller, the mixer, the rotor commands and the controller's commit with
-the thrust the rotors produce; the truth effects; the logged row. :meth:`NumpyStep.advance` is
-the physics step.
+minimum, the divergence check; on control steps the measurement, the channel's messages
+(distributed coupling), the controller, the mixer, the rotor commands and the controller's
+commit with the thrust the rotors produce; the truth effects; the logged row.
+:meth:`NumpyStep.advance` is the physics step.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_blocks, nearest_from_pairs, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import series_shapes
+from ppfc_mj.world.comm import Channel
 from ppfc_mj.world.sensors import corrupt
 from ppfc_mj.world.state import DroneState
 
@@ -61,6 +62,7 @@ class NumpyStep:
         self.thrusts = np.zeros((n, 4))
         self.wrench = np.zeros((n, 4))
         self.rows = 0
+        self.channel = None if spec.channel is None else Channel(spec.channel)
         self._stop_on_breach = spec.scenario.controller.on_breach == "stop"
 
     def series(self, rows: int) -> dict[str, np.ndarray]:
@@ -92,6 +94,9 @@ class NumpyStep:
             )  # fmt: skip
             meas = measure(state, inputs.noise[b // tm.every_ctrl] if inputs.noisy else None)
             ctrl = p.controller
+            if self.channel is not None:
+                meas.received = self._exchange(k // tm.every_ctrl, b // tm.every_ctrl, meas,
+                                               desired)  # fmt: skip
             self.wrench = ctrl.compute(t, meas, desired)
             np.greater(ctrl.breach, self.in_breach, out=self.new_breach)
             if self.new_breach.any():
@@ -107,6 +112,20 @@ class NumpyStep:
         if log_now:
             self._log_row(state, inputs.reference[b])
         return code
+
+    def _exchange(self, c: int, row: int, meas: Measurement, desired: Desired) -> np.ndarray:
+        """Control step ``c`` of the channel (``row`` of the block's arrival flags): every
+        drone's message ``[X_tilde, X_tilde_dot, a]``, what each receives, the message age."""
+        accel = getattr(self.parts.controller, "coupled_accel", None)
+        if accel is None:
+            accel = np.zeros_like(meas.position)
+        message = np.hstack(
+            [meas.position - desired.position, meas.velocity - desired.velocity, accel]
+        )
+        inputs = self.inputs
+        received = self.channel.exchange(c, message, inputs.arrivals[row] if inputs.lossy else None)
+        self.parts.plant.world["comm_age"] = self.channel.age
+        return received.copy()
 
     def refill(self, start: int) -> None:
         """Sample the inputs' block that begins at step ``start``."""

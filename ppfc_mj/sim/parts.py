@@ -3,7 +3,8 @@
 :func:`make_parts` composes the scene, the plant with its truth effects, the mixer (from the
 compiled model's rotor geometry and limits) and the controller. :class:`Inputs` holds what
 depends on time only, sampled in blocks of steps: the reference, the truth effects' exogenous
-part and the sensor noise. Both backends read the same blocks.
+part, the sensor noise and which messages of the channel arrive. Both backends read the same
+blocks.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from ppfc_mj.control.base import Controller, controller_class
 from ppfc_mj.control.mixer import Mixer
 from ppfc_mj.reference import COLUMNS
 from ppfc_mj.sim.neighbours import Watch, watch_for
+from ppfc_mj.world.comm import COMM_STREAM
 from ppfc_mj.world.effects import Truth
 from ppfc_mj.world.plant import Plant
 from ppfc_mj.world.scene import Scene, build_scene
@@ -81,6 +83,10 @@ class Inputs:
         exogenous: ``(block, m, 6)`` the truth effects' exogenous force and torque.
         noise: ``(block / every_ctrl, 4, n, 3)`` sensor corruption, one per control step
             (empty without noise).
+        arrivals: ``(block / every_ctrl, E)`` 1.0 where the message arriving over edge ``e``
+            of the channel (:mod:`ppfc_mj.world.comm`) at that control step is not lost, 0.0
+            where it is; drawn from its own generator ``default_rng([seed, COMM_STREAM])``
+            (empty without loss).
         start: the first physics step of the current block; ``block`` its length. A step
             outside the current block returns ``Code.INPUTS`` and is called again after
             :meth:`fill`.
@@ -96,6 +102,7 @@ class Inputs:
         reference: np.ndarray | None = None,
         exogenous: np.ndarray | None = None,
         noise: np.ndarray | None = None,
+        arrivals: np.ndarray | None = None,
     ) -> None:
         n, timing = spec.n_drones, spec.timing
         chunk = _control_steps_per_block(n)
@@ -106,16 +113,24 @@ class Inputs:
         self.reference = np.zeros(shapes["reference"]) if reference is None else reference
         self.exogenous = np.zeros(shapes["exogenous"]) if exogenous is None else exogenous
         self.noise = np.zeros(shapes["noise"]) if noise is None else noise
+        self.arrivals = np.zeros(shapes["arrivals"]) if arrivals is None else arrivals
+        channel = spec.channel
+        self.lossy = channel is not None and channel.lossy
+        self.loss = channel.loss if self.lossy else 0.0
+        self.comm_rng = np.random.default_rng([spec.scenario.seed, COMM_STREAM])
         self.start = -self.block  # no block yet: the first step asks for one
 
     @staticmethod
     def shapes(spec: RunSpec, truth: Truth) -> dict[str, tuple[int, ...]]:
         n, chunk = spec.n_drones, _control_steps_per_block(spec.n_drones)
         block = chunk * spec.timing.every_ctrl
+        channel = spec.channel
+        edges = 0 if channel is None else channel.n_edges
         return {
             "reference": (block, COLUMNS),
             "exogenous": (block, truth.width, 6),
             "noise": (chunk if spec.sensors.noisy else 0, 4, n, 3),
+            "arrivals": (chunk if channel is not None and channel.lossy else 0, edges),
         }
 
     def fill(self, start: int) -> None:
@@ -125,4 +140,6 @@ class Inputs:
         self.truth.exogenous(t, out=self.exogenous)
         if self.noisy:
             self.spec.sensors.draw(self.rng, self.noise)
+        if self.lossy:  # a message arrives with probability 1 - loss
+            self.arrivals[...] = self.comm_rng.random(self.arrivals.shape) >= self.loss
         self.start = start

@@ -4,9 +4,10 @@ its formation error and coupling, the geometric controller's).
 :func:`formation_error`, :func:`wrench_from_demand` and :func:`body_torque` do, drone by drone
 and axis by axis, what :class:`~ppfc_mj.control.cascade.CascadeController` does on arrays,
 through the same laws; a baseline's ``compute`` calls them around the loops of its own law
-(``ppfc_mj.control.pid.compiled``, ``ppfc_mj.control.smc.compiled``). The coupling products use
-the sparse CSR and LU forms of :mod:`ppfc_mj.control.laws.coupling` (dense ``H`` and ``H^-1`` on
-numpy: equal up to rounding).
+(``ppfc_mj.control.pid.compiled``, ``ppfc_mj.control.smc.compiled``). The inverse coupling's
+products use the sparse CSR and LU forms of :mod:`ppfc_mj.control.laws.coupling` (dense ``H``
+and ``H^-1`` on numpy: equal up to rounding); the distributed coupling is the same laws on both
+backends, from the ``received`` sums of the channel.
 
 Layout: :class:`Field` are the float fields every cascade has; a baseline appends its own with
 :func:`extend` (the shared loops only see these first ones, whose numbers do not change).
@@ -23,7 +24,14 @@ import numpy as np
 from ppfc_mj.control.laws.attitude import rigid_body_torque
 from ppfc_mj.control.laws.cascade import projected_thrust
 from ppfc_mj.control.laws.command_filter import filter_step
-from ppfc_mj.control.laws.coupling import csr, csr_matvec3, lu_factors, lu_solve3
+from ppfc_mj.control.laws.coupling import (
+    csr,
+    csr_matvec3,
+    distributed_couple3,
+    distributed_errors3,
+    lu_factors,
+    lu_solve3,
+)
 from ppfc_mj.control.laws.funnel import funnel_value
 from ppfc_mj.control.laws.position import desired_roll_pitch, limit_thrust_vector, virtual_input
 from ppfc_mj.jitkit import Layout, fv1, fv2, iv1, iv2
@@ -52,7 +60,7 @@ class Param(IntEnum):
 class IntParam(IntEnum):
     """Scalars in ``IntField.PAR``."""
 
-    N, STARTED = range(2)
+    N, STARTED, DISTRIBUTED = range(3)
 
 
 class Field(IntEnum):
@@ -130,7 +138,9 @@ def pack(
     par = b.fv(fields.PAR)
     par[Param.DT], par[Param.GRAVITY], par[Param.MAX_TAN] = ctrl.dt, ctrl.gravity, ctrl.max_tan
     par[Param.FILT_WN], par[Param.FILT_ZETA] = s.filter_frequency, s.filter_damping
+    distributed = ctrl.formation.distributed
     b.iv(IntField.PAR)[IntParam.N] = n
+    b.iv(IntField.PAR)[IntParam.DISTRIBUTED] = distributed
     for field, value in (
         (fields.MASS, ctrl.mass),
         (fields.INERTIA, ctrl.inertia),
@@ -138,7 +148,7 @@ def pack(
         (fields.RHO0, ctrl.funnel.rho0),
         (fields.RHO_INF, ctrl.funnel.rho_inf),
         (fields.DECAY, ctrl.funnel.decay),
-        (fields.DIAG, np.diag(upper)),
+        (fields.DIAG, np.diag(h) if distributed else np.diag(upper)),  # h_ii, or U_ii of LU
         *own,
     ):
         b.fv(field)[...] = value
@@ -153,19 +163,24 @@ def pack(
 
 
 @compiled_part
-def formation_error(t, x_d, v_d, pos, vel, cf, ci):
-    """``E = H X_tilde``, ``E_dot``, the funnel ``rho``, ``iota = E / rho`` and the breach
-    flags ``|iota| >= 1``."""
-    n = iv1(ci, IntField.PAR)[IntParam.N]
+def formation_error(t, x_d, v_d, pos, vel, received, cf, ci):
+    """``E = H X_tilde``, ``E_dot`` (distributed: each drone's own, from ``received``), the
+    funnel ``rho``, ``iota = E / rho`` and the breach flags ``|iota| >= 1``."""
+    qp = iv1(ci, IntField.PAR)
+    n = qp[IntParam.N]
     x_tilde, x_tilde_dot = fv2(cf, ci, Field.X_TILDE, 3), fv2(cf, ci, Field.X_TILDE_DOT, 3)
     for i in range(n):
         for k in range(3):
             x_tilde[i, k] = pos[i, k] - x_d[i, k]
             x_tilde_dot[i, k] = vel[i, k] - v_d[i, k]
-    h_ptr, h_idx, h_val = iv1(ci, IntField.H_PTR), iv1(ci, IntField.H_IDX), fv1(cf, ci, Field.H_VAL)
-    err = fv2(cf, ci, Field.FORMATION_ERROR, 3)
-    csr_matvec3(h_ptr, h_idx, h_val, x_tilde, err)
-    csr_matvec3(h_ptr, h_idx, h_val, x_tilde_dot, fv2(cf, ci, Field.ERR_DOT, 3))
+    err, err_dot = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.ERR_DOT, 3)
+    if qp[IntParam.DISTRIBUTED]:
+        distributed_errors3(fv1(cf, ci, Field.DIAG), x_tilde, x_tilde_dot, received, err, err_dot)
+    else:
+        h_ptr, h_idx = iv1(ci, IntField.H_PTR), iv1(ci, IntField.H_IDX)
+        h_val = fv1(cf, ci, Field.H_VAL)
+        csr_matvec3(h_ptr, h_idx, h_val, x_tilde, err)
+        csr_matvec3(h_ptr, h_idx, h_val, x_tilde_dot, err_dot)
     rho0, rho_inf = fv2(cf, ci, Field.RHO0, 3), fv2(cf, ci, Field.RHO_INF, 3)
     decay, rho_t = fv2(cf, ci, Field.DECAY, 3), fv2(cf, ci, Field.FUNNEL, 3)
     iota, breach = fv2(cf, ci, Field.IOTA, 3), iv2(ci, IntField.BREACH, 3)
@@ -178,22 +193,27 @@ def formation_error(t, x_d, v_d, pos, vel, cf, ci):
 
 
 @compiled_part
-def couple(cf, ci):
-    """``X_tilde_ddot_des = H^-1 E_ddot_des``: ``Field.E_DDOT`` into ``Field.COUPLED`` (LU)."""
+def couple(received, cf, ci):
+    """``X_tilde_ddot_des = H^-1 E_ddot_des``: ``Field.E_DDOT`` into ``Field.COUPLED`` (LU;
+    distributed: each drone's own, from ``received``)."""
+    e_ddot, coupled = fv2(cf, ci, Field.E_DDOT, 3), fv2(cf, ci, Field.COUPLED, 3)
+    if iv1(ci, IntField.PAR)[IntParam.DISTRIBUTED]:
+        distributed_couple3(fv1(cf, ci, Field.DIAG), e_ddot, received, coupled)
+        return
     lu_solve3(iv1(ci, IntField.L_PTR), iv1(ci, IntField.L_IDX), fv1(cf, ci, Field.L_VAL),
               iv1(ci, IntField.U_PTR), iv1(ci, IntField.U_IDX), fv1(cf, ci, Field.U_VAL),
-              fv1(cf, ci, Field.DIAG), fv2(cf, ci, Field.E_DDOT, 3), fv2(cf, ci, Field.Y, 3),
-              fv2(cf, ci, Field.COUPLED, 3))  # fmt: skip
+              fv1(cf, ci, Field.DIAG), e_ddot, fv2(cf, ci, Field.Y, 3), coupled)  # fmt: skip
 
 
 @compiled_part
-def wrench_from_demand(a_d, yaw_d, rot, wrench, cf, ci):
-    """From ``E_ddot_des`` (``Field.E_DDOT``): ``H^-1 E_ddot_des`` (LU), the flyable thrust
-    vector, ``U1 = u . R e3`` into ``wrench[:, 0]``, the roll/pitch command, the command filter,
-    and the desired Euler angles, rates and accelerations the attitude law tracks."""
+def wrench_from_demand(a_d, yaw_d, rot, received, wrench, cf, ci):
+    """From ``E_ddot_des`` (``Field.E_DDOT``): ``H^-1 E_ddot_des`` (:func:`couple`), the
+    flyable thrust vector, ``U1 = u . R e3`` into ``wrench[:, 0]``, the roll/pitch command, the
+    command filter, and the desired Euler angles, rates and accelerations the attitude law
+    tracks."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
     n = qp[IntParam.N]
-    couple(cf, ci)
+    couple(received, cf, ci)
     coupled = fv2(cf, ci, Field.COUPLED, 3)
     mass, min_uz = fv1(cf, ci, Field.MASS), fv1(cf, ci, Field.MIN_UZ)
     fv_, fr = fv2(cf, ci, Field.FILT_VALUE, 2), fv2(cf, ci, Field.FILT_RATE, 2)

@@ -5,7 +5,7 @@ One control step (all arrays ``(n, 3)`` unless noted), the contract of ``docs/ba
     X_tilde = X - X_d,  E = H X_tilde,  E_dot = H X_tilde_dot      formation error
     rho(t), iota = E / rho, breach = |iota| >= 1                   the funnel, a diagnostic
     E_ddot_des = position_law(E, E_dot)                            the baseline's law
-    X_tilde_ddot_des = H^-1 E_ddot_des
+    X_tilde_ddot_des = H^-1 E_ddot_des                             (controller.coupling)
     u = m (X_d_ddot + X_tilde_ddot_des + g e3), limited to a flyable tilt and u_z
     U1 = u . R e3;  (phi_c, theta_c) from u and psi_d              the command
     command filter -> Xi_d, Xi_d_dot, Xi_d_ddot (roll, pitch); psi_d and its rates (yaw)
@@ -18,6 +18,9 @@ which the position loop cannot (it produces angles only). Without them the attit
 be a low-pass at its slow pole (2 rad/s with the paper's gains) inside a position loop of up to
 4.7 rad/s, which is unstable (``docs/baselines.md``). The baselines have no observer and no
 network: what they know is what the PPF controller knows, and the comparison is about the law.
+With ``controller.coupling: distributed`` the formation error and ``X_tilde_ddot_des`` are each
+drone's own, from what it received, as for the PPF controller
+(:class:`~ppfc_mj.control.laws.coupling.FormationCoupling`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from ppfc_mj.control.base import Controller, ControllerContext, Desired, Measure
 from ppfc_mj.control.laws.attitude import attitude_error, rigid_body_torque
 from ppfc_mj.control.laws.cascade import projected_thrust
 from ppfc_mj.control.laws.command_filter import CommandFilter
+from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.laws.funnel import funnel_value
 from ppfc_mj.control.laws.position import (
     desired_roll_pitch,
@@ -60,18 +64,20 @@ class CascadeSettings:
     Attributes:
         max_tilt_deg, min_vertical_thrust: the flyable thrust vector (``limit_thrust_vector``).
         filter_frequency, filter_damping: the roll/pitch command filter (rad/s, 1).
+        coupling: ``inverse`` or ``distributed`` (``controller.coupling``, resolved by build).
     """
 
     max_tilt_deg: float = 75.0
     min_vertical_thrust: float = 0.1
     filter_frequency: float = 50.0
     filter_damping: float = 1.0
+    coupling: str = "inverse"
 
     @classmethod
     def from_config(cls, c: Mapping[str, Any]) -> CascadeSettings:
         f = c["command_filter"]
         return cls(c["max_tilt_deg"], c["min_vertical_thrust"], f["natural_frequency"],
-                   f["damping"])  # fmt: skip
+                   f["damping"], c.get("coupling") or "inverse")  # fmt: skip
 
 
 def per_drone(value: Any, n: int) -> np.ndarray:
@@ -95,6 +101,8 @@ class CascadeController(Controller):
         n = context.n_drones
         self.context, self.n_drones, self.settings = context, n, settings
         self.topology, self.funnel = context.topology, context.funnel
+        topo = self.topology
+        self.formation = FormationCoupling(topo.coupling, topo.coupling_inv, settings.coupling)
         self.mass = np.asarray(context.mass, dtype=float).reshape(n)
         self.inertia = np.asarray(context.inertia, dtype=float).reshape(n, 3)
         self.gravity, self.dt = float(context.gravity), float(context.dt)
@@ -109,6 +117,7 @@ class CascadeController(Controller):
         self.tel = {name: np.zeros((n, w)) for name, w in type(self).telemetry_widths.items()}
         self.breach = np.zeros((n, 3), dtype=bool)
         self.cmd_filter: CommandFilter | None = None  # starts at rest on the first command
+        self.coupled_accel = np.zeros((n, 3))  # X_tilde_ddot_des, what the drones send as a_i
         self.reset_state()
 
     @abstractmethod
@@ -137,14 +146,16 @@ class CascadeController(Controller):
 
     def compute(self, t: float, meas: Measurement, desired: Desired) -> np.ndarray:
         """Wrench ``[U1, tau_x, tau_y, tau_z]`` ``(n, 4)``; sets :attr:`breach`."""
-        tel, h, fun = self.tel, self.topology.coupling, self.funnel
-        err = h @ (meas.position - desired.position)
-        err_dot = h @ (meas.velocity - desired.velocity)
+        tel, fun = self.tel, self.funnel
+        err, err_dot = self.formation.errors(
+            meas.position - desired.position, meas.velocity - desired.velocity, meas.received
+        )
         rho = funnel_value(fun.rho0, fun.rho_inf, fun.decay, t)[0]
         tel["formation_error"][:], tel["funnel"][:] = err, rho
         tel["iota"][:] = err / rho
         self.breach = np.abs(tel["iota"]) >= 1.0
-        coupled = self.topology.coupling_inv @ self.position_law(err, err_dot)
+        coupled = self.formation.accel(self.position_law(err, err_dot), meas.received)
+        self.coupled_accel = coupled
         u = virtual_input(desired.accel, coupled, 0.0, 0.0, self.lift, self.mass[:, None])
         ux, uy, uz = limit_thrust_vector(u[:, 0], u[:, 1], u[:, 2], self.min_uz, self.max_tan)
         z_axis = meas.rotation[:, :, 2]

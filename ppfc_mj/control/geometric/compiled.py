@@ -3,8 +3,8 @@ laws on scalars.
 
 :func:`compute` does, drone by drone, what
 :class:`~ppfc_mj.control.geometric.controller.GeometricController` does on whole arrays, through
-the same law functions; only the coupling products differ in algorithm (sparse CSR and LU here,
-dense ``H`` and ``H^-1`` there; :mod:`ppfc_mj.control.laws.coupling`). Its buffers
+the same law functions; only the inverse coupling's products differ in algorithm (sparse CSR and
+LU here, dense ``H`` and ``H^-1`` there; :mod:`ppfc_mj.control.laws.coupling`). Its buffers
 (:func:`pack`) are filled from a numpy controller, so both backends start from the same objects.
 """
 
@@ -49,10 +49,11 @@ def pack(ctrl) -> Layout:
 
 
 @compiled_part
-def _position_law(t, x_d, v_d, pos, vel, cf, ci):
+def _position_law(t, x_d, v_d, pos, vel, received, cf, ci):
     """``E = H X_tilde``, the funnel and the breach flags (the cascades' loop), ``E_ddot = -kx E
-    - kv E_dot``, then ``X_tilde_ddot = H^-1 E_ddot`` (into ``COUPLED``)."""
-    cascade.formation_error(t, x_d, v_d, pos, vel, cf, ci)
+    - kv E_dot``, then ``X_tilde_ddot = H^-1 E_ddot`` (into ``COUPLED``; distributed: from
+    ``received``)."""
+    cascade.formation_error(t, x_d, v_d, pos, vel, received, cf, ci)
     n = iv1(ci, IntField.PAR)[IntParam.N]
     err, err_dot = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.ERR_DOT, 3)
     kx, kv, e_ddot = (
@@ -63,7 +64,7 @@ def _position_law(t, x_d, v_d, pos, vel, cf, ci):
     for i in range(n):
         for k in range(3):
             e_ddot[i, k] = formation_pd(err[i, k], err_dot[i, k], kx[i, k], kv[i, k])
-    cascade.couple(cf, ci)
+    cascade.couple(received, cf, ci)
 
 
 @compiled_part
@@ -74,12 +75,12 @@ def _write_euler(out, frame):
 
 
 @compiled_part
-def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci):
+def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrench, cf, ci):
     """:meth:`GeometricController.compute` (see
     :class:`~ppfc_mj.control.base.CompiledController`)."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
     n, first = qp[IntParam.N], qp[IntParam.STARTED] == 0
-    _position_law(t, x_d, v_d, pos, vel, cf, ci)
+    _position_law(t, x_d, v_d, pos, vel, received, cf, ci)
     coupled, mass = fv2(cf, ci, Field.COUPLED, 3), fv1(cf, ci, Field.MASS)
     min_uz, inertia = fv1(cf, ci, Field.MIN_UZ), fv2(cf, ci, Field.INERTIA, 3)
     kr, komega = fv2(cf, ci, Field.KR, 3), fv2(cf, ci, Field.KOMEGA, 3)
@@ -134,4 +135,5 @@ COMPILED = CompiledController(
         attitude_error=Field.ATTITUDE_ERROR,
     ),
     breach=IntField.BREACH,
+    coupled=Field.COUPLED,
 )

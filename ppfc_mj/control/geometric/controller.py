@@ -4,7 +4,7 @@ error of every ppfc-mj controller.
 One control step (all arrays ``(n, 3)``; laws of :mod:`ppfc_mj.control.laws.geometric`)::
 
     X_tilde = X - X_d,  E = H X_tilde,  rho(t), iota = E / rho        formation error, funnel
-    X_tilde_ddot_des = H^-1 (-kx E - kv E_dot)                       position law
+    X_tilde_ddot_des = H^-1 (-kx E - kv E_dot)                       position law (coupling)
     u = m (X_d_ddot + X_tilde_ddot_des + g e3), limited (tilt, u_z)  thrust vector F_des
     f = u . R e3                                                     collective thrust
     (u_c, u_c_dot, u_c_ddot) = command filter of u                   (PPF's command filter)
@@ -19,7 +19,9 @@ Why the filter (``docs/baselines.md, geometric``): Lee's attitude law needs ``Om
 two derivatives from which they follow exactly (:func:`desired_frame`), so the attitude loop
 tracks ``R_d`` with its full feedforward, as in Lee et al. The yaw's derivatives come from the
 reference. Without that feedforward (``Omega_d`` from the yaw rate only, ``Omega_d_dot = 0``)
-the rule's gains give an unstable x loop.
+the rule's gains give an unstable x loop. With ``controller.coupling: distributed`` ``E`` and
+``X_tilde_ddot_des`` are each drone's own, from what it received
+(:class:`~ppfc_mj.control.laws.coupling.FormationCoupling`).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from ppfc_mj.control.base import (
 from ppfc_mj.control.geometric.params import GeometricGains
 from ppfc_mj.control.laws.attitude import euler_rates_to_body
 from ppfc_mj.control.laws.command_filter import CommandFilter, stability_limit
+from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.laws.funnel import funnel_value
 from ppfc_mj.control.laws.geometric import (
     body_columns,
@@ -88,6 +91,8 @@ class GeometricController(Controller):
         n = context.n_drones
         self.context, self.n_drones, self.params = context, n, params
         self.topology, self.funnel = context.topology, context.funnel
+        topo = self.topology
+        self.formation = FormationCoupling(topo.coupling, topo.coupling_inv, params.coupling)
         self.mass = np.asarray(context.mass, dtype=float).reshape(n)
         self.inertia = np.asarray(context.inertia, dtype=float).reshape(n, 3)
         self.gravity, self.dt = float(context.gravity), float(context.dt)
@@ -134,19 +139,22 @@ class GeometricController(Controller):
         self.cmd_filter: CommandFilter | None = None  # starts at rest on the first command
         self.tel = {name: np.zeros((n, 3)) for name in TELEMETRY}
         self.breach = np.zeros((n, 3), dtype=bool)
+        self.coupled_accel = np.zeros((n, 3))  # X_tilde_ddot_des, what the drones send as a_i
 
     def compute(self, t: float, meas: Measurement, desired: Desired) -> np.ndarray:
         """Wrench ``[f, M_x, M_y, M_z]`` ``(n, 4)``; sets :attr:`breach` where
         ``|E| >= rho`` (a safety event for the caller; the law does not use the funnel)."""
-        tel, h, p = self.tel, self.topology.coupling, self.params
+        tel, p = self.tel, self.params
         # Formation error, funnel diagnostic, position law.
-        err = h @ (meas.position - desired.position)
-        err_dot = h @ (meas.velocity - desired.velocity)
+        err, err_dot = self.formation.errors(
+            meas.position - desired.position, meas.velocity - desired.velocity, meas.received
+        )
         rho = funnel_value(self.funnel.rho0, self.funnel.rho_inf, self.funnel.decay, t)[0]
         tel["formation_error"][:], tel["funnel"][:] = err, rho
         tel["iota"][:] = err / rho
         self.breach = np.abs(tel["iota"]) >= 1.0
-        accel = self.topology.coupling_inv @ formation_pd(err, err_dot, self.kx, self.kv)
+        accel = self.formation.accel(formation_pd(err, err_dot, self.kx, self.kv), meas.received)
+        self.coupled_accel = accel
         u = virtual_input(desired.accel, accel, 0.0, 0.0, self.lift, self.mass[:, None])
         flyable = np.stack(limit_thrust_vector(*u.T, self.min_uz, self.max_tan), axis=1)
         r = body_columns(meas.rotation)

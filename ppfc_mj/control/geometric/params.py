@@ -35,6 +35,7 @@ class GeometricGains:
             -), the PPF law's ``controller.command_filter``.
         max_tilt_deg, min_vertical_thrust: ``limit_thrust_vector``'s limits (deg; fraction of
             ``m g``).
+        coupling: ``inverse`` or ``distributed`` (``controller.coupling``, resolved by build).
     """
 
     kx: Vec3
@@ -45,6 +46,7 @@ class GeometricGains:
     filter_damping: float = 1.0
     max_tilt_deg: float = 75.0
     min_vertical_thrust: float = 0.1
+    coupling: str = "inverse"
 
     def __post_init__(self) -> None:
         for name in ("kx", "kv", "kr", "komega"):
@@ -80,4 +82,5 @@ class GeometricGains:
             filter_damping=config["command_filter"]["damping"],
             max_tilt_deg=config["max_tilt_deg"],
             min_vertical_thrust=config["min_vertical_thrust"],
+            coupling=config.get("coupling") or "inverse",
         )

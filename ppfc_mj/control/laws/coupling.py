@@ -1,20 +1,118 @@
-"""Graph coupling in sparse form, for the compiled step.
+"""The graph coupling of every controller: the formation error and the way back to each drone.
 
-The readable controller multiplies by the dense ``H = Lap + B`` and ``H^-1``. The compiled step
-uses two sparse algorithms instead, which give the same numbers up to rounding (tested against
-the dense products): ``E = H X_tilde`` with ``H`` in CSR form, and ``H^-1 b`` as a forward and
-back substitution with the LU factors of ``H`` (no pivoting; ``H`` is a nonsingular M-matrix,
-whose LU factors exist with positive pivots). For the graphs of formations (chains, nearest
-neighbours) the factors stay sparse, so the cost grows with the number of edges, not ``n^2``.
+``controller.coupling`` (:class:`FormationCoupling`, used by every built-in controller):
+
+- ``inverse`` (the paper): ``E = H X_tilde`` and ``E_dot = H X_tilde_dot`` over every drone's
+  current state, and ``X_tilde_ddot = H^-1 E_ddot``;
+- ``distributed``: drone ``i`` uses only its own state and what it received of its neighbours
+  (``received_i = sum_j h_ij m_ij``, ``m_j = [X_tilde_j, X_tilde_dot_j, a_j]``, over the channel
+  of :mod:`ppfc_mj.world.comm`): ``E_i = h_ii X_tilde_i + sum_j h_ij X_tilde_j`` (likewise
+  ``E_dot_i``) and ``X_tilde_ddot_i = (E_ddot_i - sum_j h_ij a_j) / h_ii``, ``a_j`` the
+  neighbour's coupled acceleration of its previous step (a Jacobi iteration towards ``H^-1``).
+  With a perfect channel ``E`` is ``H X_tilde`` to rounding.
+
+The readable controller multiplies by the dense ``H`` and ``H^-1``; the distributed formulas are
+the laws :func:`own_error` and :func:`distributed_accel`, which the compiled step calls too
+(:func:`distributed_errors3`, :func:`distributed_couple3`). For the inverse coupling the compiled
+step uses two sparse algorithms instead, which give the same numbers up to rounding (tested
+against the dense products): ``E = H X_tilde`` with ``H`` in CSR form, and ``H^-1 b`` as a
+forward and back substitution with the LU factors of ``H`` (no pivoting; ``H`` is a nonsingular
+M-matrix, whose LU factors exist with positive pivots). For the graphs of formations (chains,
+nearest neighbours) the factors stay sparse, so the cost grows with the number of edges, not
+``n^2``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ppfc_mj.lawkit import compiled_part
+from ppfc_mj.lawkit import compiled_part, law
 
-__all__ = ["csr", "lu_factors", "csr_matvec3", "lu_solve3"]
+__all__ = [
+    "FormationCoupling",
+    "own_error",
+    "distributed_accel",
+    "distributed_errors3",
+    "distributed_couple3",
+    "csr",
+    "lu_factors",
+    "csr_matvec3",
+    "lu_solve3",
+]
+
+COUPLINGS = ("inverse", "distributed")
+
+
+@law
+def own_error(h_ii, own, received):
+    """Drone ``i``'s formation error (or its rate) from its own tracking error and the sum it
+    received: ``h_ii X_tilde_i + sum_j h_ij X_tilde_j``."""
+    return h_ii * own + received
+
+
+@law
+def distributed_accel(e_ddot, received_accel, h_ii):
+    """``X_tilde_ddot_i = (E_ddot_i - sum_j h_ij a_j) / h_ii``: the drone's own acceleration
+    from its demand and its neighbours' last accelerations."""
+    return (e_ddot - received_accel) / h_ii
+
+
+class FormationCoupling:
+    """``E``, ``E_dot`` and ``X_tilde_ddot`` for ``controller.coupling`` (module docstring).
+
+    Args:
+        h: ``H = Lap + B`` ``(n, n)``; h_inv: ``H^-1``.
+        coupling: ``"inverse"`` or ``"distributed"``.
+    """
+
+    def __init__(self, h: np.ndarray, h_inv: np.ndarray, coupling: str) -> None:
+        if coupling not in COUPLINGS:
+            raise ValueError(f"coupling must be one of {COUPLINGS}, got {coupling!r}")
+        self.h, self.h_inv = h, h_inv
+        self.diag = np.diag(h)[:, None].copy()  # h_ii, (n, 1)
+        self.distributed = coupling == "distributed"
+
+    def _received(self, received: np.ndarray | None) -> np.ndarray:
+        if received is None:
+            raise ValueError(
+                "distributed coupling needs what each drone received (Measurement.received, "
+                "(n, 9)): the closed loop gives it; outside it use ppfc_mj.world.comm.Channel"
+            )
+        return received
+
+    def errors(
+        self, x_tilde: np.ndarray, x_tilde_dot: np.ndarray, received: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``E``, ``E_dot`` ``(n, 3)`` from the tracking errors ``X - X_d`` and their rates."""
+        if not self.distributed:
+            return self.h @ x_tilde, self.h @ x_tilde_dot
+        r = self._received(received)
+        return own_error(self.diag, x_tilde, r[:, 0:3]), own_error(
+            self.diag, x_tilde_dot, r[:, 3:6]
+        )
+
+    def accel(self, e_ddot: np.ndarray, received: np.ndarray | None) -> np.ndarray:
+        """``X_tilde_ddot`` ``(n, 3)`` of the demand ``E_ddot``."""
+        if not self.distributed:
+            return self.h_inv @ e_ddot
+        return distributed_accel(e_ddot, self._received(received)[:, 6:9], self.diag)
+
+
+@compiled_part
+def distributed_errors3(diag, x_tilde, x_tilde_dot, received, err, err_dot):
+    """:meth:`FormationCoupling.errors`, distributed, drone by drone: ``err``, ``err_dot``."""
+    for i in range(err.shape[0]):
+        for k in range(3):
+            err[i, k] = own_error(diag[i], x_tilde[i, k], received[i, k])
+            err_dot[i, k] = own_error(diag[i], x_tilde_dot[i, k], received[i, 3 + k])
+
+
+@compiled_part
+def distributed_couple3(diag, e_ddot, received, out):
+    """:meth:`FormationCoupling.accel`, distributed, drone by drone, into ``out``."""
+    for i in range(out.shape[0]):
+        for k in range(3):
+            out[i, k] = distributed_accel(e_ddot[i, k], received[i, 6 + k], diag[i])
 
 
 def csr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

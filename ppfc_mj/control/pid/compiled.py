@@ -40,10 +40,10 @@ def pack(ctrl: Any) -> Layout:
 
 
 @compiled_part
-def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci):
+def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrench, cf, ci):
     """:meth:`PIDController.compute` (see :class:`~ppfc_mj.control.base.CompiledController`)."""
     n = iv1(ci, IntField.PAR)[IntParam.N]
-    cascade.formation_error(t, x_d, v_d, pos, vel, cf, ci)
+    cascade.formation_error(t, x_d, v_d, pos, vel, received, cf, ci)
     err, err_dot = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.ERR_DOT, 3)
     kp, kd, ki = fv2(cf, ci, Field.KP, 3), fv2(cf, ci, Field.KD, 3), fv2(cf, ci, Field.KI, 3)
     integral, e_ddot = fv2(cf, ci, Field.INTEGRAL, 3), fv2(cf, ci, Field.E_DDOT, 3)
@@ -51,7 +51,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
         for k in range(3):
             e_ddot[i, k] = pid_accel_demand(err[i, k], err_dot[i, k], integral[i, k], kp[i, k],
                                             kd[i, k], ki[i, k])  # fmt: skip
-    cascade.wrench_from_demand(a_d, yaw_d, rot, wrench, cf, ci)
+    cascade.wrench_from_demand(a_d, yaw_d, rot, received, wrench, cf, ci)
     euler_d, rate_d = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.RATE_D, 3)
     angle_gain, rate_gain = fv2(cf, ci, Field.ANGLE_GAIN, 3), fv2(cf, ci, Field.RATE_GAIN, 3)
     rate_integral, state = fv2(cf, ci, Field.RATE_INTEGRAL, 3), fv2(cf, ci, Field.RATE_STATE, 3)
@@ -91,4 +91,5 @@ COMPILED = CompiledController(
         integral=Field.INTEGRAL,
     ),
     breach=IntField.BREACH,
+    coupled=Field.COUPLED,
 )

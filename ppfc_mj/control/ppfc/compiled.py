@@ -2,9 +2,10 @@
 
 :func:`compute` and :func:`commit` do, drone by drone and axis by axis, what
 :class:`~ppfc_mj.control.ppfc.controller.PPFController` does on whole arrays, through the same law
-functions; only the coupling products differ in algorithm (sparse CSR and LU here, dense ``H``
-and ``H^-1`` there; :mod:`ppfc_mj.control.laws.coupling`). Its buffers (:func:`pack`) are filled
-from a numpy controller, so both backends start from the same objects.
+functions; only the inverse coupling's products differ in algorithm (sparse CSR and LU here,
+dense ``H`` and ``H^-1`` there; the distributed coupling is the same laws on both:
+:mod:`ppfc_mj.control.laws.coupling`). Its buffers (:func:`pack`) are filled from a numpy
+controller, so both backends start from the same objects.
 
 Buffer fields: :class:`Field` (float) and :class:`IntField` (int); scalars in ``Field.PAR``
 (:class:`Param`) and ``IntField.PAR`` (:class:`IntParam`).
@@ -25,7 +26,14 @@ from ppfc_mj.control.laws.attitude import (
     wrap_angle,
 )
 from ppfc_mj.control.laws.command_filter import filter_step
-from ppfc_mj.control.laws.coupling import csr, csr_matvec3, lu_factors, lu_solve3
+from ppfc_mj.control.laws.coupling import (
+    csr,
+    csr_matvec3,
+    distributed_couple3,
+    distributed_errors3,
+    lu_factors,
+    lu_solve3,
+)
 from ppfc_mj.control.laws.funnel import funnel_rates, funnel_value, transform_error
 from ppfc_mj.control.laws.network import held_step, rbf_basis, rbf_weight_step
 from ppfc_mj.control.laws.observer import (
@@ -71,21 +79,21 @@ class Field(IntEnum):
     PAR = 0
     KP1, KP2, KA1, KA2, RHO0, RHO_INF, DECAY = 1, 2, 3, 4, 5, 6, 7
     MASS, INERTIA, OBS_GAIN_POS, OBS_GAIN_ATT, CENTRES_POS, CENTRES_ATT = 8, 9, 10, 11, 12, 13
-    H_VAL, OFF_VAL, L_VAL, U_VAL, DIAG = 14, 15, 16, 17, 18
-    X_TILDE, X_TILDE_DOT, FORMATION_ERROR, ERR_DOT, FUNNEL, IOTA, EPS, SLIDING = range(19, 27)
-    E_DDOT, DIRECT, COUPLED, Y = 27, 28, 29, 30
-    XI_POS, DHAT_POS, XI_ATT, DHAT_ATT = 31, 32, 33, 34
-    W_POS, W_ATT, PHI_POS, PHI_ATT, NN_POS, NN_ATT = 35, 36, 37, 38, 39, 40
-    FILT_VALUE, FILT_RATE, FILT_ACCEL, EULER_DESIRED, S_POS, S_ATT, F2 = range(41, 48)
-    EULER_COMMAND, MIN_UZ, ATT_ACCEL, SEEN_EULER, SEEN_RATE = 48, 49, 50, 51, 52
+    H_VAL, L_VAL, U_VAL, DIAG = 14, 15, 16, 17
+    X_TILDE, X_TILDE_DOT, FORMATION_ERROR, ERR_DOT, FUNNEL, IOTA, EPS, SLIDING = range(18, 26)
+    E_DDOT, DIRECT, COUPLED, Y = 26, 27, 28, 29
+    XI_POS, DHAT_POS, XI_ATT, DHAT_ATT = 30, 31, 32, 33
+    W_POS, W_ATT, PHI_POS, PHI_ATT, NN_POS, NN_ATT = 34, 35, 36, 37, 38, 39
+    FILT_VALUE, FILT_RATE, FILT_ACCEL, EULER_DESIRED, S_POS, S_ATT, F2 = range(40, 47)
+    EULER_COMMAND, MIN_UZ, ATT_ACCEL, SEEN_EULER, SEEN_RATE = 47, 48, 49, 50, 51
 
 
 class IntField(IntEnum):
     """Int fields."""
 
     PAR = 0
-    H_PTR, H_IDX, OFF_PTR, OFF_IDX, L_PTR, L_IDX, U_PTR, U_IDX = range(1, 9)
-    BREACH = 9
+    H_PTR, H_IDX, L_PTR, L_IDX, U_PTR, U_IDX = range(1, 7)
+    BREACH = 7
 
 
 def pack(ctrl) -> Layout:
@@ -95,12 +103,7 @@ def pack(ctrl) -> Layout:
     h = ctrl.topology.coupling
     lower, upper = lu_factors(h)
     diag = np.diag(h)
-    sparse = {
-        "h": csr(h),
-        "off": csr(h - np.diag(diag)),
-        "l": csr(lower),
-        "u": csr(np.triu(upper, 1)),
-    }
+    sparse = {"h": csr(h), "l": csr(lower), "u": csr(np.triu(upper, 1))}
     nnz = {k: len(v[1]) for k, v in sparse.items()}
     n3 = (n, 3)
     floats = {field: n3 for field in Field}
@@ -112,7 +115,6 @@ def pack(ctrl) -> Layout:
             Field.CENTRES_POS: (j,),
             Field.CENTRES_ATT: (j,),
             Field.H_VAL: (nnz["h"],),
-            Field.OFF_VAL: (nnz["off"],),
             Field.L_VAL: (nnz["l"],),
             Field.U_VAL: (nnz["u"],),
             Field.DIAG: (n,),
@@ -130,8 +132,6 @@ def pack(ctrl) -> Layout:
         IntField.BREACH: n3,
         IntField.H_PTR: (n + 1,),
         IntField.H_IDX: (nnz["h"],),
-        IntField.OFF_PTR: (n + 1,),
-        IntField.OFF_IDX: (nnz["off"],),
         IntField.L_PTR: (n + 1,),
         IntField.L_IDX: (nnz["l"],),
         IntField.U_PTR: (n + 1,),
@@ -178,7 +178,6 @@ def pack(ctrl) -> Layout:
         b.fv(field)[...] = value
     for name, fields in (
         ("h", (IntField.H_PTR, IntField.H_IDX, Field.H_VAL)),
-        ("off", (IntField.OFF_PTR, IntField.OFF_IDX, Field.OFF_VAL)),
         ("l", (IntField.L_PTR, IntField.L_IDX, Field.L_VAL)),
         ("u", (IntField.U_PTR, IntField.U_IDX, Field.U_VAL)),
     ):
@@ -190,10 +189,10 @@ def pack(ctrl) -> Layout:
 
 
 @compiled_part
-def _position_law(t, x_d, v_d, pos, vel, cf, ci):
+def _position_law(t, x_d, v_d, pos, vel, received, cf, ci):
     """``E = H X_tilde``, the funnel and the breach flags, the error transform, ``S`` and the
     ``E_ddot`` demand, then ``X_tilde_ddot = H^-1 E_ddot`` (the literal law's direct part is
-    added by :func:`compute`)."""
+    added by :func:`compute`); distributed, each drone's own from ``received``."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
     n = qp[IntParam.N]
     x_tilde, x_tilde_dot = fv2(cf, ci, Field.X_TILDE, 3), fv2(cf, ci, Field.X_TILDE_DOT, 3)
@@ -202,9 +201,14 @@ def _position_law(t, x_d, v_d, pos, vel, cf, ci):
         for k in range(3):
             x_tilde[i, k] = pos[i, k] - x_d[i, k]
             x_tilde_dot[i, k] = vel[i, k] - v_d[i, k]
-    h_ptr, h_idx, h_val = iv1(ci, IntField.H_PTR), iv1(ci, IntField.H_IDX), fv1(cf, ci, Field.H_VAL)
-    csr_matvec3(h_ptr, h_idx, h_val, x_tilde, err)
-    csr_matvec3(h_ptr, h_idx, h_val, x_tilde_dot, err_dot)
+    diag, distributed = fv1(cf, ci, Field.DIAG), qp[IntParam.DISTRIBUTED] != 0
+    if distributed:
+        distributed_errors3(diag, x_tilde, x_tilde_dot, received, err, err_dot)
+    else:
+        h_ptr, h_idx = iv1(ci, IntField.H_PTR), iv1(ci, IntField.H_IDX)
+        h_val = fv1(cf, ci, Field.H_VAL)
+        csr_matvec3(h_ptr, h_idx, h_val, x_tilde, err)
+        csr_matvec3(h_ptr, h_idx, h_val, x_tilde_dot, err_dot)
     kp1, kp2 = fv2(cf, ci, Field.KP1, 3), fv2(cf, ci, Field.KP2, 3)
     rho0, rho_inf = fv2(cf, ci, Field.RHO0, 3), fv2(cf, ci, Field.RHO_INF, 3)
     decay = fv2(cf, ci, Field.DECAY, 3)
@@ -239,13 +243,8 @@ def _position_law(t, x_d, v_d, pos, vel, cf, ci):
                 )
                 direct[i, k] = 0.0
     coupled, y = fv2(cf, ci, Field.COUPLED, 3), fv2(cf, ci, Field.Y, 3)
-    diag = fv1(cf, ci, Field.DIAG)
-    if qp[IntParam.DISTRIBUTED]:  # each drone divides by h_ii and uses its neighbours' last values
-        csr_matvec3(iv1(ci, IntField.OFF_PTR), iv1(ci, IntField.OFF_IDX),
-                    fv1(cf, ci, Field.OFF_VAL), coupled, y)  # fmt: skip
-        for i in range(n):
-            for k in range(3):
-                coupled[i, k] = (e_ddot[i, k] - y[i, k]) / diag[i]
+    if distributed:  # each drone divides by h_ii and uses its neighbours' last values
+        distributed_couple3(diag, e_ddot, received, coupled)
     else:
         lu_solve3(iv1(ci, IntField.L_PTR), iv1(ci, IntField.L_IDX), fv1(cf, ci, Field.L_VAL),
                   iv1(ci, IntField.U_PTR), iv1(ci, IntField.U_IDX), fv1(cf, ci, Field.U_VAL),
@@ -292,11 +291,11 @@ def _networks_and_observers(vel, rate, cf, ci):
 
 
 @compiled_part
-def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci):
+def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrench, cf, ci):
     """:meth:`PPFController.compute` (see :class:`~ppfc_mj.control.base.CompiledController`)."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
     n = qp[IntParam.N]
-    _position_law(t, x_d, v_d, pos, vel, cf, ci)
+    _position_law(t, x_d, v_d, pos, vel, received, cf, ci)
     _networks_and_observers(vel, rate, cf, ci)
     coupled, direct = fv2(cf, ci, Field.COUPLED, 3), fv2(cf, ci, Field.DIRECT, 3)
     nn_x, nn_a = fv2(cf, ci, Field.NN_POS, 3), fv2(cf, ci, Field.NN_ATT, 3)
@@ -413,4 +412,5 @@ COMPILED = CompiledController(
         network_attitude=Field.NN_ATT,
     ),
     breach=IntField.BREACH,
+    coupled=Field.COUPLED,
 )

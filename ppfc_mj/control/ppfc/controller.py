@@ -11,8 +11,10 @@ One control step (all arrays ``(n, 3)`` unless noted)::
     wrench = [U1, u_r] (n, 4)
 
 After the mixer has allocated (and possibly saturated) the wrench, :meth:`PPFController.commit`
-feeds back the wrench actually applied, which advances the observers and the networks. Every
-formula is a law of :mod:`ppfc_mj.control.laws`; :mod:`.compiled` calls the same ones.
+feeds back the wrench actually applied, which advances the observers and the networks. With
+``coupling: distributed`` the formation error and ``X_tilde_ddot`` are each drone's own, from
+what it received (:class:`~ppfc_mj.control.laws.coupling.FormationCoupling`). Every formula is a
+law of :mod:`ppfc_mj.control.laws`; :mod:`.compiled` calls the same ones.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from ppfc_mj.control.laws.attitude import (
     rigid_body_torque,
 )
 from ppfc_mj.control.laws.command_filter import CommandFilter
+from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.laws.funnel import funnel_rates, funnel_value, transform_error
 from ppfc_mj.control.laws.network import RBFNetwork
 from ppfc_mj.control.laws.observer import DisturbanceObserver, thrust_accel, torque_accel
@@ -102,6 +105,9 @@ class PPFController(Controller):
         self.inertia = np.asarray(context.inertia, dtype=float).reshape(n, 3)
         self.gravity = float(context.gravity)
         self.dt = float(context.dt)
+        self.formation = FormationCoupling(
+            self.topology.coupling, self.topology.coupling_inv, params.coupling
+        )
         g = params
         self.kp1, self.kp2 = np.asarray(g.kp1, float), np.asarray(g.kp2, float)
         self.ka1, self.ka2 = np.asarray(g.ka1, float), np.asarray(g.ka2, float)
@@ -126,7 +132,7 @@ class PPFController(Controller):
             network=NetworkParams(**c["network"]),
             filter_frequency=c["command_filter"]["natural_frequency"],
             filter_damping=c["command_filter"]["damping"],
-            thrust_mode=c["thrust_mode"], coupling=c["coupling"],
+            thrust_mode=c["thrust_mode"], coupling=c.get("coupling") or "inverse",
             position_law=c["position_law"], breach_clamp=c["breach_clamp"],
             max_tilt_deg=c["max_tilt_deg"], min_vertical_thrust=c["min_vertical_thrust"],
             roll_pitch_yaw=c["roll_pitch_yaw"], attitude_model=c["attitude_model"],
@@ -146,17 +152,18 @@ class PPFController(Controller):
         self.obs_position: DisturbanceObserver | None = None  # start on the first measurement
         self.obs_attitude: DisturbanceObserver | None = None
         self.cmd_filter: CommandFilter | None = None  # starts at rest on the first command
-        self.coupled_accel = np.zeros((n, 3))  # H^-1 E_ddot (the distributed variant's memory)
+        self.coupled_accel = np.zeros((n, 3))  # X_tilde_ddot, what the drones send as a_i
         self.tel = Telemetry.zeros(n)
         self.breach = np.zeros((n, 3), dtype=bool)
 
     def compute(self, t: float, meas: Measurement, desired: Desired) -> np.ndarray:
         """Wrench ``[U1, tau_x, tau_y, tau_z]`` ``(n, 4)``; sets :attr:`breach` where
         ``|E| >= rho`` (a safety event for the caller)."""
-        g, tel, h = self.gains, self.tel, self.topology.coupling
+        g, tel = self.gains, self.tel
         # Formation error and funnel.
-        err = h @ (meas.position - desired.position)
-        err_dot = h @ (meas.velocity - desired.velocity)
+        err, err_dot = self.formation.errors(
+            meas.position - desired.position, meas.velocity - desired.velocity, meas.received
+        )
         rho, rho_dot, rho_ddot = funnel_value(self.funnel.rho0, self.funnel.rho_inf,
                                               self.funnel.decay, t)  # fmt: skip
         eta, eta_dot = funnel_rates(rho, rho_dot, rho_ddot)
@@ -173,12 +180,7 @@ class PPFController(Controller):
             e_ddot, direct = formation_accel_demand(*args), 0.0
         else:
             e_ddot, direct = literal_accel_demand(*args)
-        if g.coupling == "inverse":
-            self.coupled_accel = self.topology.coupling_inv @ e_ddot
-        else:  # each drone divides by h_ii and uses its neighbours' last accelerations
-            diag = np.diag(h)
-            off = h - np.diag(diag)
-            self.coupled_accel = (e_ddot - off @ self.coupled_accel) / diag[:, None]
+        self.coupled_accel = self.formation.accel(e_ddot, meas.received)
         tracking = self.coupled_accel + direct
         nn_x = self.net_position.evaluate(meas.velocity)
         nn_a = self.net_attitude.evaluate(meas.euler_rate)

@@ -38,10 +38,10 @@ def pack(ctrl: Any) -> Layout:
 
 
 @compiled_part
-def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci):
+def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrench, cf, ci):
     """:meth:`SMCController.compute` (see :class:`~ppfc_mj.control.base.CompiledController`)."""
     n = iv1(ci, IntField.PAR)[IntParam.N]
-    cascade.formation_error(t, x_d, v_d, pos, vel, cf, ci)
+    cascade.formation_error(t, x_d, v_d, pos, vel, received, cf, ci)
     err, err_dot = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.ERR_DOT, 3)
     lam, k = fv2(cf, ci, Field.LAMBDA, 3), fv2(cf, ci, Field.K, 3)
     big_k, phi = fv2(cf, ci, Field.BIG_K, 3), fv2(cf, ci, Field.PHI, 3)
@@ -50,7 +50,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, wrench, cf, ci)
         for c in range(3):
             e_ddot[i, c], s[i, c] = sliding_mode_accel(err[i, c], err_dot[i, c], lam[i, c],
                                                        k[i, c], big_k[i, c], phi[i, c])  # fmt: skip
-    cascade.wrench_from_demand(a_d, yaw_d, rot, wrench, cf, ci)
+    cascade.wrench_from_demand(a_d, yaw_d, rot, received, wrench, cf, ci)
     euler_d, rate_d = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.RATE_D, 3)
     accel_d, alpha = fv2(cf, ci, Field.ACCEL_D, 3), fv2(cf, ci, Field.ALPHA, 3)
     lam_a, k_a = fv2(cf, ci, Field.LAMBDA_A, 3), fv2(cf, ci, Field.K_A, 3)
@@ -80,4 +80,5 @@ COMPILED = CompiledController(
         sliding=Field.SLIDING,
     ),
     breach=IntField.BREACH,
+    coupled=Field.COUPLED,
 )

@@ -5,10 +5,11 @@ numbers and out-of-range values are rejected here; cross-field checks that need 
 (topology reachability, ``|E(0)| < rho0``, ...) are made by :mod:`ppfc_mj.build`.
 
 One module per part of a scenario: :mod:`.world` (physics, platforms, truth, sensors),
-:mod:`.reference`, :mod:`.controller`; this one holds the drones, the formation and the top level.
-Kinds: ``reference.path``, ``reference.yaw`` and ``controller`` are unions discriminated by their
-``kind`` key; a new kind is one config class (plus its implementation module, registered under
-the same name: :mod:`ppfc_mj.reference`, :mod:`ppfc_mj.control`).
+:mod:`.reference`, :mod:`.controller`, :mod:`.comm` (the channel between the drones); this one
+holds the drones, the formation and the top level. Kinds: ``reference.path``, ``reference.yaw``
+and ``controller`` are unions discriminated by their ``kind`` key; a new kind is one config
+class (plus its implementation module, registered under the same name:
+:mod:`ppfc_mj.reference`, :mod:`ppfc_mj.control`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from pydantic import Field, ValidationInfo, field_validator
 
 from ppfc_mj.errors import ScenarioError
 from ppfc_mj.scenario.formations import layout_problem
+from ppfc_mj.scenario.schema.comm import CommunicationConfig
 from ppfc_mj.scenario.schema.controller import (
     BUILTIN_CONTROLLERS,
     CONTROLLER_CONFIGS,
@@ -71,6 +73,7 @@ __all__ = [
     "TruthConfig",
     "SensorConfig",
     "ReferenceConfig",
+    "CommunicationConfig",
 ]
 
 EXPECTABLE = (
@@ -197,6 +200,7 @@ class Scenario(Strict):
     formation: FormationConfig | None = None  # generated drones and topology
     funnel: FunnelConfig = FunnelConfig()
     controller: ControllerConfig = ControllerConfig()
+    communication: CommunicationConfig | None = None  # the channel between the drones
     safety: SafetyConfig = SafetyConfig()
     logging: LoggingConfig = LoggingConfig()
     metrics: MetricsConfig = MetricsConfig()

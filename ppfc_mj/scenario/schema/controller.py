@@ -131,7 +131,7 @@ class ControllerConfig(Strict):
     width_position: PosFloat = 0.5
     width_attitude: PosFloat = 0.5
     thrust_mode: Literal["paper", "norm"] = "paper"
-    coupling: Literal["inverse", "distributed"] = "inverse"
+    coupling: Literal["inverse", "distributed"] | None = None  # None: build decides
     position_law: Literal["normalized", "literal"] = "normalized"
     observer: ObserverConfig = ObserverConfig()
     network: NetworkConfig = NetworkConfig()
