@@ -20,17 +20,23 @@ import pytest
 
 from ppfc_mj import load_scenario, parse_scenario, simulate
 from ppfc_mj.build import build
+from ppfc_mj.control.base import controller_class
 from ppfc_mj.control.laws.coupling import csr, lu_factors
-from ppfc_mj.control.ppfc import PPFController
 from ppfc_mj.sim.parts import make_scene
 from ppfc_mj.sim.result import series_shapes
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
-LOGGED_SERIES = series_shapes(4, PPFController.telemetry_widths)
 
 
 def run(name: str, *overrides: str):
     return simulate(load_scenario(SCENARIOS / f"{name}.yaml", list(overrides)), progress=False)
+
+
+def logged_series(result) -> dict[str, tuple[int, int]]:
+    """The series a run of its controller and world logs: the plant's, the world's, the
+    controller's telemetry."""
+    widths = controller_class(result.spec.controller_kind).telemetry_widths
+    return series_shapes(result.n_drones, widths, result.spec.world_series)
 
 
 def event_keys(result) -> list[tuple]:
@@ -51,7 +57,7 @@ def assert_same_run(
         [e.value or 0.0 for e in fast.events], [e.value or 0.0 for e in ref.events], rtol=1e-12
     )
     np.testing.assert_array_equal(fast.t, ref.t)
-    assert set(fast.series) == set(ref.series) == set(LOGGED_SERIES)
+    assert set(fast.series) == set(ref.series) == set(logged_series(ref))
     assert list(fast.series) == list(ref.series)
     err = np.abs(fast.position - ref.position).max()
     assert err <= position_tol, f"positions differ by {err:.3g} m"
@@ -173,6 +179,13 @@ FEATURES = {
         "ablation_no_estimators", "reference.path={kind: hover, position: [1, 1, 1]}",
     ),
     "several disturbance terms": ("harsh_disturbance",),
+    "communication: 50 ms delay, 20 % loss, 50 Hz messages": (
+        "paper_safe", "communication={delay: 0.05, loss: 0.2, rate: 50}",
+    ),
+    "communication on a baseline (pid), a chain of 8: 20 ms, 30 % loss, 100 Hz": (
+        "v_formation_8", "controller.kind=pid", "controller.on_breach=continue",
+        "communication={delay: 0.02, loss: 0.3, rate: 100}",
+    ),
     "breach, stop": ("paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4"),
     "breaches, continue": (  # until just before the first contact (0.64 s)
         "paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4", "controller.on_breach=continue",
