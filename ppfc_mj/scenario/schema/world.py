@@ -61,7 +61,8 @@ class PlatformConfig(Strict):
         """Fill the keys the file does not give from the preset."""
         if not isinstance(data, dict):
             return data
-        preset = PRESETS.get(data.get("preset", "paper"))
+        name = data.get("preset", "paper")
+        preset = PRESETS.get(name) if isinstance(name, str) else None
         if preset is None:  # the Literal reports it, with the valid names
             return data
         return {**dataclasses.asdict(preset), **data}
