@@ -174,6 +174,18 @@ FEATURES = {
     ),
     "several disturbance terms": ("harsh_disturbance",),
     "breach, stop": ("paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4"),
+    "rotor faults at 1 s (weak, stopped, stuck past the limit), breach, stop": (
+        "realistic",
+        "faults=[{drone: 1, rotor: 0, time: 1, thrust_factor: 0.5}, "
+        "{drone: 2, rotor: 3, time: 1, thrust_factor: 0}, "
+        "{drone: 3, rotor: 1, time: 1, kind: stuck, value: 9}]",
+    ),
+    "rotor faults at 1 s, lagged and ideal motors, wrench route, flying on past breaches": (
+        "realistic", "physics.rotor_route=wrench", "controller.on_breach=continue",
+        "drones[2].platform.motor_time_constant=0",
+        "faults=[{drone: 1, rotor: 0, time: 1, thrust_factor: 0.5}, "
+        "{drone: 2, rotor: 2, time: 1, kind: stuck, value: 2}]",
+    ),
     "breaches, continue": (  # until just before the first contact (0.64 s)
         "paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4", "controller.on_breach=continue",
         "duration=0.6",

@@ -40,6 +40,7 @@ from ppfc_mj.control.topology import Topology, TopologyError
 from ppfc_mj.errors import PlatformError, ScenarioError
 from ppfc_mj.scenario import Scenario
 from ppfc_mj.world.effects import TruthEffect, build_effects
+from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.platform import Platform
 from ppfc_mj.world.sensors import SensorModel, sensor_kinds
 from ppfc_mj.world.state import InitialState
@@ -84,6 +85,7 @@ class RunSpec:
     sensors: SensorModel
     timing: Timing
     world_series: tuple[str, ...] = ()  # the WORLD_SERIES this run logs (ppfc_mj.sim.result)
+    faults: tuple[RotorFault, ...] = ()  # rotor faults, in the order they take effect
 
     @property
     def n_drones(self) -> int:
@@ -168,7 +170,34 @@ def build(s: Scenario) -> RunSpec:
         effects=build_effects(s.truth.model_dump(), mass, inertia),
         sensors=sensor_kinds()[s.sensors.kind].from_config(s.sensors.model_dump()),
         timing=timing,
+        faults=_faults(s, platforms, timing),
     )
+
+
+def _faults(s: Scenario, platforms: tuple[Platform, ...], timing: Timing) -> tuple[RotorFault, ...]:
+    """``faults``, checked against the run (drone, rotor, time), sorted by their step (faults of
+    one step in the file's order)."""
+    out = []
+    n = len(platforms)
+    for k, f in enumerate(s.faults):
+        key = f"faults[{k}]"
+        if f.drone >= n:
+            raise _err(s, f"{key}.drone", f"drone {f.drone} does not exist (drones are 0..{n - 1})")
+        if f.rotor > 3:
+            raise _err(s, f"{key}.rotor", f"rotor {f.rotor} does not exist (rotors are 0..3)")
+        step = int(round(f.time / timing.dt))
+        if step >= timing.n_steps:
+            raise _err(
+                s, f"{key}.time",
+                f"{f.time:g} s is not within the run (0 <= time < duration = {s.duration:g} s)",
+            )  # fmt: skip
+        p = platforms[f.drone]
+        lo = -math.inf if p.thrust_min is None else p.thrust_min
+        hi = math.inf if p.thrust_max is None else p.thrust_max
+        detail = RotorFault.describe(f.drone, f.rotor, f.kind, f.thrust_factor, f.value, lo, hi)
+        out.append(RotorFault(f.drone, f.rotor, step, step * timing.dt, f.kind, f.thrust_factor,
+                              f.value, detail))  # fmt: skip
+    return tuple(sorted(out, key=lambda f: f.step))
 
 
 def _controller(s: Scenario) -> type[Controller]:

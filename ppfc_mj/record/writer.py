@@ -253,6 +253,12 @@ def _status_text(
     return "\n".join(lines)
 
 
+_LEVELS = {"funnel_breach": "WARN", "fault": "WARN"}
+"""Text-log level of each kind of event (others: ``ERROR``, a contact or the run diverging). A
+rotor fault is what the scenario asked the formation to fly through: a warning, like a breach
+of a funnel, never an error of the run."""
+
+
 def _log_events(sets: Sets, result: RunResult) -> None:
     """``/run/events``: the partial marker (static) and the safety events at their times."""
     if result.partial:
@@ -267,6 +273,6 @@ def _log_events(sets: Sets, result: RunResult) -> None:
         rr.TextLog.descriptor_text(),
         strings(f"{e.kind}: {e.detail}" for e in events),
     )
-    levels = ("WARN" if e.kind == "funnel_breach" else "ERROR" for e in events)
+    levels = (_LEVELS.get(e.kind, "ERROR") for e in events)
     cols.add_instances("/run/events", rr.TextLog.descriptor_level(), strings(levels))
     sets.extra += cols.chunks()

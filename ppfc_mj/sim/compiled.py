@@ -17,6 +17,7 @@ from ppfc_mj.sim.kernel import BLOCK_START, N_FPAR, N_PAR, ROW, Field, IntField,
 from ppfc_mj.sim.neighbours import table_size, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES, series_shapes
+from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.plant import DIVERGED_POSITION_M, DIVERGENCE_WARNINGS, SINGULAR_PITCH_DEG
 
 __all__ = ["CompiledBackend"]
@@ -76,6 +77,9 @@ class CompiledBackend:
                 Field.SCRATCH: (8,),
                 Field.DOWNWASH: (n, 1),
                 Field.COMM_AGE: (n, 1),
+                Field.ROTOR_FACTOR: n4,
+                Field.ROTOR_STUCK: n4,
+                Field.FORCE_NEXT: n4,
             }
         )
         ints = {
@@ -135,6 +139,8 @@ class CompiledBackend:
             (Field.CTRL_HI, scene.ctrl_hi),
             (Field.LAG_TAU, scene.lag_tau),
             (Field.LAG_GAIN, scene.lag_gain),
+            (Field.ROTOR_FACTOR, scene.rotor_factor),
+            (Field.ROTOR_STUCK, scene.rotor_stuck),
         ):
             b.fv(field)[...] = value
         b.fv(Field.PAIR_MIN)[:2], b.fv(Field.DRONE_MIN)[0] = np.inf, np.inf
@@ -179,6 +185,14 @@ class CompiledBackend:
         self.min_distance, self.min_distance_time = pair_min[0], pair_min[2]
         drone_min = b.fv(Field.DRONE_MIN)
         self.drone_min = (drone_min[0], b.iv(IntField.DRONE_MIN_J), drone_min[1])
+
+    def apply_fault(self, fault: RotorFault) -> None:
+        """From now on the rotor of ``fault`` is weak or stuck: ``Plant.apply_fault`` (the
+        scene's arrays, the actuator gain, the stuck command), then the kernel's copies."""
+        self.parts.plant.apply_fault(fault)
+        scene = self.parts.scene
+        self.buffers.fv(Field.ROTOR_FACTOR)[...] = scene.rotor_factor
+        self.buffers.fv(Field.ROTOR_STUCK)[...] = scene.rotor_stuck
 
     def step(self, k: int) -> int:
         """The kernel for physics step ``k``; its :class:`~ppfc_mj.sim.events.Code` bits."""

@@ -5,9 +5,10 @@ through the same laws, drone by drone: the rotors' state after the previous ``mj
 route), the state read-out, the watched pairs' minima, every drone's nearest neighbour and its
 minimum (:mod:`ppfc_mj.sim.neighbours`), the divergence check; on control
 steps the desired states, the measurement, the controller's compiled ``compute``, the mixer, the
-rotor commands, the measured rotor thrusts and the controller's ``commit``; the truth effects,
-the logged row and the wrench route's rotor wrench. Python keeps ``mj_step``, contacts and
-events. This module holds only the buffer layout and that order: every formula is a law.
+rotor commands (a stuck rotor's held), the measured rotor thrusts and the controller's ``commit``;
+the truth effects, the logged row and the wrench route's rotor wrench (times each rotor's
+factor: weak rotors). Python keeps ``mj_step``, contacts, faults and events. This module holds
+only the buffer layout and that order: every formula is a law.
 
 The kernel is made per controller kind by :func:`kernel_for` (a closure over the controller's
 compiled ``compute`` and ``commit`` and the law version, see :mod:`ppfc_mj.jitkit`), compiled
@@ -48,7 +49,7 @@ from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_grid
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES
 from ppfc_mj.world.effects.base import truth_wrench
-from ppfc_mj.world.rotors import clamp, lagged_force, rotor_sum
+from ppfc_mj.world.rotors import clamp, lagged_force, rotor_output, rotor_sum
 from ppfc_mj.world.sensors import corrupt
 
 __all__ = ["kernel_for", "Field", "IntField", "ROW", "BLOCK_START", "N_PAR", "N_FPAR"]
@@ -59,7 +60,7 @@ Field = IntEnum(  # float fields
     "BODY_RATE M_POSITION M_VELOCITY M_EULER M_EULER_RATE M_ROTATION X_D V_D A_D YAW_D WRENCH "
     "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
-    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE",
+    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE ROTOR_FACTOR ROTOR_STUCK FORCE_NEXT",
     start=0,
 )
 IntField = IntEnum(  # int fields
@@ -208,7 +209,8 @@ def _desired_and_measured(f, ix, b, chunk, noisy):
 
 @njit
 def _mix_and_command(f, ix, ctrl):
-    """Mixer (ideal or saturated) -> rotor commands; False if a thrust is not finite."""
+    """Mixer (ideal or saturated) -> rotor commands (a stuck rotor's instead, where it is not
+    NaN); False if a thrust is not finite."""
     w, out = fv2(f, ix, Field.WRENCH, 4), fv2(f, ix, Field.THRUSTS, 4)
     inv, limited = fv3(f, ix, Field.INV, 4, 4), iv1(ix, IntField.LIMITED)
     lo, hi = fv1(f, ix, Field.THRUST_MIN), fv1(f, ix, Field.THRUST_MAX)
@@ -224,9 +226,10 @@ def _mix_and_command(f, ix, ctrl):
         for r in range(4):
             if not np.isfinite(out[i, r]):
                 return False
+    stuck = fv2(f, ix, Field.ROTOR_STUCK, 4)
     for i in range(w.shape[0]):
         for r in range(4):
-            ctrl[4 * i + r] = out[i, r]
+            ctrl[4 * i + r] = out[i, r] if np.isnan(stuck[i, r]) else stuck[i, r]
     return True
 
 
@@ -234,6 +237,7 @@ def _mix_and_command(f, ix, ctrl):
 def _applied_wrench(f, ix, ctrl, act):
     """Plant.measured_thrusts -> Mixer.thrusts_to_wrench: the wrench the rotors produce."""
     applied, alloc = fv2(f, ix, Field.APPLIED, 4), fv3(f, ix, Field.ALLOC, 4, 4)
+    factor = fv2(f, ix, Field.ROTOR_FACTOR, 4)
     lo, hi, act_adr = (
         fv1(f, ix, Field.THRUST_MIN),
         fv1(f, ix, Field.THRUST_MAX),
@@ -243,7 +247,8 @@ def _applied_wrench(f, ix, ctrl, act):
     for i in range(applied.shape[0]):
         for r in range(4):
             a = act_adr[i, r]
-            m[r] = act[a] if a >= 0 else clamp(ctrl[4 * i + r], lo[i], hi[i])
+            state = act[a] if a >= 0 else clamp(ctrl[4 * i + r], lo[i], hi[i])
+            m[r] = rotor_output(factor[i, r], state)  # what a weak rotor really gives
         applied[i, 0], applied[i, 1], applied[i, 2], applied[i, 3] = body_wrench(
             m[0], m[1], m[2], m[3], alloc[i]
         )
@@ -329,25 +334,26 @@ def _log_row(f, ix, cf, ci, b, out, rotor_force):
 
 @njit
 def _rotors(f, ix, ctrl, act, xfrc):
-    """Wrench route: the rotor forces of the coming step (exact motor filter) at the rotor
-    sites, added to the truth wrench in xfrc_applied."""
+    """Wrench route: the rotor forces of the coming step (exact motor filter, times each
+    rotor's factor) at the rotor sites, added to the truth wrench in xfrc_applied."""
     nxt, uw = fv2(f, ix, Field.ROTOR_NEXT, 4), fv3(f, ix, Field.ROTOR_WRENCH, 4, 6)
     act_adr, lim = iv2(ix, IntField.ACT_ADR, 4), iv2(ix, IntField.CTRL_LIMITED, 4)
     lo, hi = fv2(f, ix, Field.CTRL_LO, 4), fv2(f, ix, Field.CTRL_HI, 4)
     tau, gain = fv2(f, ix, Field.LAG_TAU, 4), fv2(f, ix, Field.LAG_GAIN, 4)
     rot, ids = fv3(f, ix, Field.ROTATION, 3, 3), iv1(ix, IntField.BODY_IDS)
     fw, tw = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3)
-    body = fv1(f, ix, Field.SCRATCH)
+    body, fac = fv1(f, ix, Field.SCRATCH), fv2(f, ix, Field.ROTOR_FACTOR, 4)
+    fnext = fv2(f, ix, Field.FORCE_NEXT, 4)  # the rotors' force: factor times the motor's state
     for i in range(nxt.shape[0]):
         for r in range(4):
             u = ctrl[4 * i + r]
             u = clamp(u, lo[i, r], hi[i, r]) if lim[i, r] else u
             a = act_adr[i, r]
             nxt[i, r] = lagged_force(u, act[a], tau[i, r], gain[i, r]) if a >= 0 else u
-        w = uw[i]
+            fnext[i, r] = rotor_output(fac[i, r], nxt[i, r])
+        w, g = uw[i], fnext[i]
         for c in range(6):
-            body[c] = rotor_sum(nxt[i, 0], nxt[i, 1], nxt[i, 2], nxt[i, 3],
-                                w[0, c], w[1, c], w[2, c], w[3, c])  # fmt: skip
+            body[c] = rotor_sum(g[0], g[1], g[2], g[3], w[0, c], w[1, c], w[2, c], w[3, c])
         force = rotate(rot[i], body[0], body[1], body[2])
         torque = rotate(rot[i], body[3], body[4], body[5])
         for c in range(3):
@@ -373,11 +379,12 @@ def _make(compute, commit, breach_field: int):
             n, t, wrench_route = qp[_N], k * par[_DT], qp[_WRENCH] != 0
             nxt, act_adr = fv2(f, ix, Field.ROTOR_NEXT, 4), iv2(ix, IntField.ACT_ADR, 4)
             if k > 0 and wrench_route:  # the rotors' state after the mj_step of step k - 1
+                force = fv2(f, ix, Field.FORCE_NEXT, 4)
                 for i in range(n):
                     for r in range(4):
                         if act_adr[i, r] >= 0:
                             act[act_adr[i, r]] = nxt[i, r]
-                        rotor_force[4 * i + r] = nxt[i, r]
+                        rotor_force[4 * i + r] = force[i, r]
             _read_state(qpos, qvel, f, ix)
             row, log_now = qp[_ROW], k % qp[_EVERY_LOG] == 0
             t_seen = 0.0 if k == 0 else (k - 1) * par[_DT] + par[_DT]

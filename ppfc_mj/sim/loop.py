@@ -4,7 +4,9 @@
 (``controller.backend``: ``numba`` the compiled kernel, ``numpy`` the readable reference) and
 steps it: each physics step the backend does everything around ``mj_step`` and returns
 :class:`~ppfc_mj.sim.events.Code` bits; this loop turns them into events, stops where the
-scenario says, calls ``mj_step`` and records contacts. The backends only write arrays; the
+scenario says, calls ``mj_step`` and records contacts. A rotor fault (``RunSpec.faults``) takes
+effect at its step, before the backend's work of that step, on either backend through its
+``apply_fault``, and is an event of the run. The backends only write arrays; the
 metrics and the recording are made from the :class:`~ppfc_mj.sim.result.RunResult` afterwards.
 Failures never lose what was computed: a funnel breach (when the scenario says stop), a diverging
 simulation, Ctrl-C and an unexpected exception (status ``error``, its traceback in
@@ -26,6 +28,7 @@ from ppfc_mj.sim.events import Code, breach_events, contact_events
 from ppfc_mj.sim.neighbours import fold_watched
 from ppfc_mj.sim.parts import make_parts
 from ppfc_mj.sim.result import RunResult, SafetyEvent
+from ppfc_mj.world.faults import RotorFault
 
 __all__ = ["run"]
 
@@ -71,10 +74,14 @@ def run(
     step_fn, advance, refill = backend.step, backend.advance, backend.refill
     track = bar is not None or on_block is not None
     inputs_bit, stopped_bits = int(Code.INPUTS), int(Code.DIVERGED | Code.BAD_THRUST)
+    faults = list(spec.faults)  # sorted by step
+    next_fault = faults[0].step if faults else -1
     step = 0
     wall0 = time.perf_counter()
     try:
         for step in range(n_steps + 1):
+            if step == next_fault:  # before the step's control: its command meets the fault
+                next_fault = _apply_faults(backend.apply_fault, faults, step, dt, events)
             code = step_fn(step)
             if code:  # (Code members are looked up only here: 85 ns each)
                 if code & inputs_bit:  # the next block of time-only inputs
@@ -146,6 +153,23 @@ def run(
         thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
         traceback=error,
     )
+
+
+def _apply_faults(
+    apply: Callable[[RotorFault], None],
+    faults: list[RotorFault],
+    step: int,
+    dt: float,
+    events: list[SafetyEvent],
+) -> int:
+    """Apply the faults of ``step`` (taken off the front of ``faults``), one event each; the
+    step of the next fault, or -1."""
+    while faults and faults[0].step == step:
+        f = faults.pop(0)
+        apply(f)
+        value = f.thrust_factor if f.kind == "weak" else f.value
+        events.append(SafetyEvent("fault", step * dt, (f.drone,), None, value, f.detail))
+    return faults[0].step if faults else -1
 
 
 def _progress_bar(total: int, name: str):

@@ -20,6 +20,7 @@ from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_blocks, nearest_from_pairs, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import series_shapes
+from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.sensors import corrupt
 from ppfc_mj.world.state import DroneState
 
@@ -107,6 +108,10 @@ class NumpyStep:
         if log_now:
             self._log_row(state, inputs.reference[b])
         return code
+
+    def apply_fault(self, fault: RotorFault) -> None:
+        """From now on the rotor of ``fault`` is weak or stuck (``Plant.apply_fault``)."""
+        self.parts.plant.apply_fault(fault)
 
     def refill(self, start: int) -> None:
         """Sample the inputs' block that begins at step ``start``."""

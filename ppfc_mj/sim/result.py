@@ -53,7 +53,7 @@ def series_shapes(
 class SafetyEvent:
     """Something a safety reviewer needs to see: what, when, who."""
 
-    kind: str  # "funnel_breach" | "contact" | "diverged"
+    kind: str  # "funnel_breach" | "contact" | "diverged" | "fault" (a rotor fault: no breach)
     time_s: float
     drones: tuple[int, ...]
     axis: str | None = None

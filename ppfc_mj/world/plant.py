@@ -17,6 +17,8 @@ MuJoCo's site motors, or, on the ``"wrench"`` route, as the same rotor forces ap
 rotor sites: :meth:`Plant.apply_rotors` then adds ``R @ sum_k F_k w_k`` (``w_k`` the unit rotor
 wrench of ``Scene.rotor_wrench``) to the truth wrench in ``xfrc_applied`` before ``mj_step``.
 
+Rotor faults (:mod:`ppfc_mj.world.faults`) enter through :meth:`Plant.apply_fault`.
+
 Every formula is a law (:mod:`ppfc_mj.rotation`, :mod:`ppfc_mj.world.rotors`,
 :func:`~ppfc_mj.world.effects.base.truth_wrench`) that the compiled step calls too.
 """
@@ -33,7 +35,8 @@ from ppfc_mj.rotation import (
     rotate,
 )
 from ppfc_mj.world.effects.base import Truth, truth_wrench
-from ppfc_mj.world.rotors import clamp, rotor_sum
+from ppfc_mj.world.faults import RotorFault
+from ppfc_mj.world.rotors import clamp, rotor_output, rotor_sum
 from ppfc_mj.world.scene import Scene
 from ppfc_mj.world.state import DroneState
 
@@ -104,7 +107,8 @@ class Plant:
         )
         self._act_adr = scene.rotor_act_adr  # (n, 4), -1 for ideal rotors
         self._lagged = self._act_adr >= 0
-        self._rotor_next = np.zeros((n, 4))
+        self._rotor_next = np.zeros((n, 4))  # the motors' state in the coming step (wrench route)
+        self._force_next = np.zeros((n, 4))  # ... and the rotors' force
         self.read()
 
     @property
@@ -161,7 +165,8 @@ class Plant:
         xfrc[self._body_ids, 3:6] = self.torque_world
 
     def set_thrusts(self, thrusts: np.ndarray) -> None:
-        """Command rotor thrusts, ``(n, 4)`` N, into ``data.ctrl`` (clamped by ctrlrange there).
+        """Command rotor thrusts, ``(n, 4)`` N, into ``data.ctrl`` (clamped by ctrlrange there);
+        a stuck rotor gets its stuck command instead (:meth:`apply_fault`).
 
         Raises:
             ValueError: on a wrong shape or a non-finite thrust (MuJoCo would silently zero it).
@@ -172,6 +177,9 @@ class Plant:
         if not np.isfinite(f).all():
             bad = np.flatnonzero(~np.isfinite(f).all(axis=1)).tolist()
             raise ValueError(f"non-finite rotor thrust commanded for drones {bad}")
+        stuck = ~np.isnan(self.scene.rotor_stuck)  # NaN: not stuck
+        if stuck.any():
+            f = np.where(stuck, self.scene.rotor_stuck, f)
         if self.ctrl_contiguous:
             self.scene.rotor_ctrl[:] = f.ravel()
         else:
@@ -185,7 +193,8 @@ class Plant:
         """``(n, 4)`` rotor thrusts as a drone measures them now (motor-speed telemetry), N.
 
         Lagged motors report their current state (``data.act``); ideal rotors produce exactly
-        their command, clipped to the rotor limits. This is what the disturbance observer is fed:
+        their command, clipped to the rotor limits; each times the rotor's factor (a weak rotor
+        reports what it really gives). This is what the disturbance observer is fed:
         fed the *commanded* thrust instead, it takes the motor lag for a disturbance and, with an
         observer gain far above ``1 / tau``, destabilises the loop (measured on realistic.yaml).
         """
@@ -193,7 +202,7 @@ class Plant:
         out = clamp(sc.rotor_ctrl[self._rotor_ids], sc.thrust_min[:, None], sc.thrust_max[:, None])
         if self._lagged.any():
             out[self._lagged] = sc.rotor_act[self._act_adr[self._lagged]]
-        return out
+        return rotor_output(sc.rotor_factor, out)
 
     def apply_rotors(self) -> None:
         """Wrench route: add the rotor forces of the coming step to ``xfrc_applied`` (after
@@ -201,7 +210,9 @@ class Plant:
         if not self.wrench_route:
             return
         s = self._current()
-        f = self.scene.rotor_force_next(out=self._rotor_next)
+        state = self.scene.rotor_state_next(out=self._rotor_next)
+        f = self._force_next
+        f[...] = rotor_output(self.scene.rotor_factor, state)
         w = self.scene.rotor_wrench  # (n, 4, 6)
         body = [rotor_sum(*(f[:, k] for k in range(4)), *(w[:, k, c] for k in range(4)))
                 for c in range(6)]  # fmt: skip
@@ -215,10 +226,25 @@ class Plant:
         """Wrench route, after ``mj_step``: the motors' filter state and force of that step."""
         if not self.wrench_route:
             return
-        f = self._rotor_next
         if self._lagged.any():
-            self.scene.rotor_act[self._act_adr[self._lagged]] = f[self._lagged]
-        self.scene.rotor_force[:] = f.ravel()
+            self.scene.rotor_act[self._act_adr[self._lagged]] = self._rotor_next[self._lagged]
+        self.scene.rotor_force[:] = self._force_next.ravel()
+
+    def apply_fault(self, fault: RotorFault) -> None:
+        """From now on, the rotor of ``fault`` is weak or stuck (:mod:`ppfc_mj.world.faults`).
+
+        Weak: :attr:`Scene.rotor_factor` and, on the actuator route, the actuator's gain
+        (``model.actuator_gainprm``; :meth:`Scene.reset` restores both). Stuck: its command in
+        ``data.ctrl`` (``rotor_ctrl``) is the stuck value now and at every later command.
+        """
+        sc, i, k = self.scene, fault.drone, fault.rotor
+        if fault.kind == "weak":
+            sc.rotor_factor[i, k] = fault.thrust_factor
+            if not self.wrench_route:
+                self.model.actuator_gainprm[sc.actuator_ids[i, k], 0] = fault.thrust_factor
+        else:
+            sc.rotor_stuck[i, k] = fault.value
+            sc.rotor_ctrl[self._rotor_ids[i, k]] = fault.value
 
     def step(self) -> None:
         """One physics step: :meth:`apply_rotors`, ``mujoco.mj_step``, :meth:`advance_rotors`."""

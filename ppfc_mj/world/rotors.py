@@ -4,7 +4,8 @@ MuJoCo's ``filterexact`` actuator with ``actearly`` (``mj_fwdActuation``): the c
 ``ctrlrange`` where ``ctrllimited``, then ``act_dot = (u - act) / tau`` and the force of a step is
 the filter state at its end, ``F = act + act_dot tau (1 - exp(-dt / tau))``. The wrench route
 reproduces it with :func:`lagged_force`; both routes read the motor telemetry through
-:func:`clamp`.
+:func:`clamp`. A rotor gives :func:`rotor_output`, its motor's state times its thrust factor (1
+for an intact rotor; a weak rotor's ``thrust_factor``, :mod:`ppfc_mj.world.faults`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 
 from ppfc_mj.lawkit import law
 
-__all__ = ["clamp", "lagged_force", "rotor_sum"]
+__all__ = ["clamp", "lagged_force", "rotor_output", "rotor_sum"]
 
 
 @law
@@ -27,6 +28,14 @@ def lagged_force(u, act, tau, gain):
     """Force of the next step of a lagged rotor at command ``u`` from filter state ``act``
     (``gain = 1 - exp(-dt / tau)``)."""
     return act + (u - act) / tau * tau * gain
+
+
+@law
+def rotor_output(factor, state):
+    """The force of a rotor whose motor is at ``state`` (its clamped command, or the lagged
+    motor's filter state), N: ``factor * state``; ``factor`` is 1 for an intact rotor (exactly
+    the state, to the bit) and a weak rotor's ``thrust_factor``."""
+    return factor * state
 
 
 @law

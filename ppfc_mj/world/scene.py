@@ -29,6 +29,8 @@ Two rotor routes (``rotor_route``) give the same physics:
   (:meth:`Scene.rotor_force_next`). The scene then keeps the rotor command, filter state and
   force in :attr:`Scene.rotor_ctrl` / :attr:`Scene.rotor_act` / :attr:`Scene.rotor_force`, which
   play the part of ``data.ctrl`` / ``data.act`` / ``data.actuator_force``.
+
+Rotor faults (:mod:`ppfc_mj.world.faults`): :attr:`Scene.rotor_factor`, :attr:`Scene.rotor_stuck`.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ from ppfc_mj._resources import models_dir
 from ppfc_mj.errors import ScenarioError
 from ppfc_mj.rotation import euler_zyx_to_quat_wxyz
 from ppfc_mj.world.platform import HULL_HALF_HEIGHT_M, Platform
-from ppfc_mj.world.rotors import clamp, lagged_force
+from ppfc_mj.world.rotors import clamp, lagged_force, rotor_output
 from ppfc_mj.world.state import InitialState
 
 __all__ = ["Scene", "build_scene", "ROTOR_ROUTES", "OPEN_CTRL_LIMIT"]
@@ -95,6 +97,9 @@ class Scene:
             ``data.actuator_force`` on the actuator route, arrays of the scene on the wrench route.
         rotor_act_adr: ``(n, 4)`` index of each rotor's filter state in :attr:`rotor_act`, ``-1``
             for instantaneous rotors.
+        rotor_factor: ``(n, 4)`` force per unit of motor state, 1 for an intact rotor, a weak
+            rotor's ``thrust_factor`` (:mod:`ppfc_mj.world.faults`).
+        rotor_stuck: ``(n, 4)`` a stuck rotor's command, N; NaN where the rotor is not stuck.
         mass: ``(n,)`` kg (``model.body_mass``); inertia: ``(n, 3)`` kg m^2 (``body_inertia``).
         thrust_min, thrust_max: ``(n,)`` rotor limits, N; ``-inf`` / ``+inf`` where open.
         geom_drone: ``(ngeom,)`` drone index of each geom, -1 for the arena's geoms.
@@ -196,6 +201,10 @@ class Scene:
             self.rotor_ctrl = np.zeros(4 * n)
             self.rotor_act = np.zeros(4 * n)
             self.rotor_force = np.zeros(4 * n)
+        self.rotor_factor = np.ones((n, 4))
+        self.rotor_stuck = np.full((n, 4), np.nan)
+        act_route = self.rotor_route == "actuators"
+        self._gain0 = model.actuator_gainprm[self.actuator_ids, 0].copy() if act_route else None
         self.reset()
 
     def _unit_rotor_wrenches(self) -> np.ndarray:
@@ -214,7 +223,15 @@ class Scene:
         return out
 
     def rotor_force_next(self, out: np.ndarray | None = None) -> np.ndarray:
-        """``(n, 4)`` force each rotor applies during the next ``mj_step``, N.
+        """``(n, 4)`` force each rotor applies during the next ``mj_step``, N: the motors' state
+        :meth:`rotor_state_next` times :attr:`rotor_factor` (MuJoCo's actuator force is its
+        gain times its state)."""
+        state = self.rotor_state_next(out)
+        state[...] = rotor_output(self.rotor_factor, state)
+        return state
+
+    def rotor_state_next(self, out: np.ndarray | None = None) -> np.ndarray:
+        """``(n, 4)`` each motor's state during the next ``mj_step`` (intact rotor: its force), N.
 
         What MuJoCo's actuator computes (``mj_fwdActuation``): the command clamped to
         ``ctrlrange`` where ``ctrllimited``; for lagged rotors the filter state at the end of the
@@ -239,8 +256,14 @@ class Scene:
 
         ``qpos`` gets position and quaternion (wxyz); ``qvel`` the world-frame linear velocity and
         the body-frame angular velocity. Time and controls return to 0; lagged motors start
-        spinning at hover thrust ``m g / 4`` (clipped to the rotor limits), as in flight.
+        spinning at hover thrust ``m g / 4`` (clipped to the rotor limits), as in flight. Every
+        rotor is intact again (:attr:`rotor_factor` 1, the actuators' gains as built, nothing
+        stuck).
         """
+        self.rotor_factor[...] = 1.0
+        self.rotor_stuck[...] = np.nan
+        if self._gain0 is not None:
+            self.model.actuator_gainprm[self.actuator_ids, 0] = self._gain0
         mujoco.mj_resetData(self.model, self.data)
         for j in range(7):
             self.data.qpos[self.qpos_adr + j] = self._qpos0[:, j]

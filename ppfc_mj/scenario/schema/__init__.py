@@ -29,6 +29,7 @@ from ppfc_mj.scenario.schema.controller import (
     PPFCConfig,
     SMCConfig,
 )
+from ppfc_mj.scenario.schema.faults import FaultConfig
 from ppfc_mj.scenario.schema.reference import PATH_CONFIGS, YAW_CONFIGS, ReferenceConfig
 from ppfc_mj.scenario.schema.types import (
     Float,
@@ -71,6 +72,7 @@ __all__ = [
     "TruthConfig",
     "SensorConfig",
     "ReferenceConfig",
+    "FaultConfig",
 ]
 
 EXPECTABLE = (
@@ -197,6 +199,7 @@ class Scenario(Strict):
     formation: FormationConfig | None = None  # generated drones and topology
     funnel: FunnelConfig = FunnelConfig()
     controller: ControllerConfig = ControllerConfig()
+    faults: tuple[FaultConfig, ...] = ()  # rotors that weaken or stick (schema.faults)
     safety: SafetyConfig = SafetyConfig()
     logging: LoggingConfig = LoggingConfig()
     metrics: MetricsConfig = MetricsConfig()
