@@ -1,4 +1,4 @@
-"""Per-step cost of rotor faults (``faults``) at N = 4.
+"""Per-step cost of rotor faults and downwash (``faults``, ``truth.downwash``) at N = 4.
 
 Not a test. ``paper_safe.yaml`` for 5 s on the compiled backend, with and without each effect,
 runs interleaved; the minimum of each case's loop wall time (``RunResult.wall_time_s``: the
@@ -8,7 +8,9 @@ closed loop alone, no build or compile) per physics step::
 
 The fault is a rotor at ``thrust_factor: 1`` from 1 s on: the machinery of a fault (the event,
 the factor in every rotor force, the kernel's copies) on the very same flight as without it
-(to the bit), so that the difference is its cost and not a different flight's.
+(to the bit), so that the difference is its cost and not a different flight's. Downwash is
+measured on the scenario as it is and with follower 1 flying in the leader's wake (against the
+same formation without downwash).
 """
 
 from __future__ import annotations
@@ -25,6 +27,12 @@ from ppfc_mj import load_scenario, simulate  # noqa: E402
 CASES = {
     "plain": (),
     "faults (factor 1 at 1 s)": ("faults=[{drone: 1, rotor: 0, time: 1, thrust_factor: 1}]",),
+    "downwash": ("truth.downwash=true",),
+    "downwash, follower 1 0.5 m under the leader": (
+        "truth.downwash=true",
+        "drones[1].offset=[-0.1, 0, -0.5]",
+    ),
+    "the same, without downwash": ("drones[1].offset=[-0.1, 0, -0.5]",),
 }
 
 

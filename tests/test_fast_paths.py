@@ -51,7 +51,7 @@ def assert_same_run(
         [e.value or 0.0 for e in fast.events], [e.value or 0.0 for e in ref.events], rtol=1e-12
     )
     np.testing.assert_array_equal(fast.t, ref.t)
-    assert set(fast.series) == set(ref.series) == set(LOGGED_SERIES)
+    assert set(fast.series) == set(ref.series) == set(LOGGED_SERIES) | set(ref.spec.world_series)
     assert list(fast.series) == list(ref.series)
     err = np.abs(fast.position - ref.position).max()
     assert err <= position_tol, f"positions differ by {err:.3g} m"
@@ -185,6 +185,13 @@ FEATURES = {
         "drones[2].platform.motor_time_constant=0",
         "faults=[{drone: 1, rotor: 0, time: 1, thrust_factor: 0.5}, "
         "{drone: 2, rotor: 2, time: 1, kind: stuck, value: 2}]",
+    ),
+    "downwash, follower 1 flying 0.5 m below the leader": (
+        "paper_safe", "truth.downwash=true", "drones[1].offset=[-0.1, 0, -0.5]",
+    ),
+    "downwash (its own spread), wrench route": (
+        "paper_safe", "truth.downwash={spread: 0.2}", "drones[1].offset=[-0.1, 0, -0.5]",
+        "physics.rotor_route=wrench",
     ),
     "breaches, continue": (  # until just before the first contact (0.64 s)
         "paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4", "controller.on_breach=continue",

@@ -40,6 +40,7 @@ from ppfc_mj.control.topology import Topology, TopologyError
 from ppfc_mj.errors import PlatformError, ScenarioError
 from ppfc_mj.scenario import Scenario
 from ppfc_mj.world.effects import TruthEffect, build_effects
+from ppfc_mj.world.effects.downwash import Downwash
 from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.platform import Platform
 from ppfc_mj.world.sensors import SensorModel, sensor_kinds
@@ -86,6 +87,7 @@ class RunSpec:
     timing: Timing
     world_series: tuple[str, ...] = ()  # the WORLD_SERIES this run logs (ppfc_mj.sim.result)
     faults: tuple[RotorFault, ...] = ()  # rotor faults, in the order they take effect
+    downwash: Downwash | None = None  # truth.downwash (None: off)
 
     @property
     def n_drones(self) -> int:
@@ -156,6 +158,8 @@ def build(s: Scenario) -> RunSpec:
         raise _err(s, "controller.params", f"{kind}.params_from raised "
                    f"{type(exc).__name__}: {first}") from None  # fmt: skip
     context = ControllerContext(topo, fun, mass, inertia, ph.gravity, 1.0 / ph.control_rate)
+    dw = s.truth.downwash
+    downwash = None if dw is None else Downwash.of(dw.spread, platforms)
     return RunSpec(
         scenario=s,
         platforms=platforms,
@@ -170,7 +174,9 @@ def build(s: Scenario) -> RunSpec:
         effects=build_effects(s.truth.model_dump(), mass, inertia),
         sensors=sensor_kinds()[s.sensors.kind].from_config(s.sensors.model_dump()),
         timing=timing,
+        world_series=("downwash",) if downwash is not None else (),
         faults=_faults(s, platforms, timing),
+        downwash=downwash,
     )
 
 

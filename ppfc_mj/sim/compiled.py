@@ -80,6 +80,7 @@ class CompiledBackend:
                 Field.ROTOR_FACTOR: n4,
                 Field.ROTOR_STUCK: n4,
                 Field.FORCE_NEXT: n4,
+                Field.DOWNWASH_PAR: (n if spec.downwash is not None else 0, 3),  # none: off
             }
         )
         ints = {
@@ -143,6 +144,9 @@ class CompiledBackend:
             (Field.ROTOR_STUCK, scene.rotor_stuck),
         ):
             b.fv(field)[...] = value
+        if spec.downwash is not None:  # reach, area, spread
+            dw = spec.downwash
+            b.fv(Field.DOWNWASH_PAR)[...] = np.stack([dw.reach, dw.area, np.full(n, dw.spread)], 1)
         b.fv(Field.PAIR_MIN)[:2], b.fv(Field.DRONE_MIN)[0] = np.inf, np.inf
         for field, value in (
             (IntField.ACT_ADR, scene.rotor_act_adr),

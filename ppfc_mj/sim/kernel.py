@@ -6,9 +6,10 @@ route), the state read-out, the watched pairs' minima, every drone's nearest nei
 minimum (:mod:`ppfc_mj.sim.neighbours`), the divergence check; on control
 steps the desired states, the measurement, the controller's compiled ``compute``, the mixer, the
 rotor commands (a stuck rotor's held), the measured rotor thrusts and the controller's ``commit``;
-the truth effects, the logged row and the wrench route's rotor wrench (times each rotor's
-factor: weak rotors). Python keeps ``mj_step``, contacts, faults and events. This module holds
-only the buffer layout and that order: every formula is a law.
+the truth effects (the downwash of the drones above, where the run has it), the logged row and
+the wrench route's rotor wrench (times each rotor's factor: weak rotors). Python keeps
+``mj_step``, contacts, faults and events. This module holds only the buffer layout and that
+order: every formula is a law.
 
 The kernel is made per controller kind by :func:`kernel_for` (a closure over the controller's
 compiled ``compute`` and ``commit`` and the law version, see :mod:`ppfc_mj.jitkit`), compiled
@@ -49,6 +50,7 @@ from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_grid
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES
 from ppfc_mj.world.effects.base import truth_wrench
+from ppfc_mj.world.effects.downwash import downwash_force, wake_thrust
 from ppfc_mj.world.rotors import clamp, lagged_force, rotor_output, rotor_sum
 from ppfc_mj.world.sensors import corrupt
 
@@ -60,7 +62,7 @@ Field = IntEnum(  # float fields
     "BODY_RATE M_POSITION M_VELOCITY M_EULER M_EULER_RATE M_ROTATION X_D V_D A_D YAW_D WRENCH "
     "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
-    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE ROTOR_FACTOR ROTOR_STUCK FORCE_NEXT",
+    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE ROTOR_FACTOR ROTOR_STUCK FORCE_NEXT DOWNWASH_PAR",
     start=0,
 )
 IntField = IntEnum(  # int fields
@@ -272,6 +274,26 @@ def _truth(f, ix, b, per_drone):
 
 
 @njit
+def _downwash(f, ix, rotor_force):
+    """Plant.apply_truth's downwash: every pair (O(n^2)), the rotor forces of the last step."""
+    pos, fw = fv2(f, ix, Field.POSITION, 3), fv2(f, ix, Field.FORCE_WORLD, 3)
+    par, out = fv2(f, ix, Field.DOWNWASH_PAR, 3), fv2(f, ix, Field.DOWNWASH, 1)  # reach, area,
+    for i in range(par.shape[0]):  # spread
+        push = 0.0
+        for j in range(par.shape[0]):
+            if pos[j, 2] <= pos[i, 2]:  # not above: the law's 0, without its work
+                continue
+            q = 4 * j
+            thrust = wake_thrust(rotor_force[q], rotor_force[q + 1], rotor_force[q + 2],
+                                 rotor_force[q + 3])  # fmt: skip
+            dx, dy = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]
+            push += downwash_force(thrust, pos[j, 2] - pos[i, 2], dx * dx + dy * dy, par[j, 0],
+                                   par[i, 1], par[i, 2])  # fmt: skip
+        out[i, 0] = push
+        fw[i, 2] -= push
+
+
+@njit
 def _truth_to_xfrc(f, ix, xfrc):
     """The truth wrench alone into xfrc_applied (actuator route, or no next step)."""
     fw, tw = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3)
@@ -425,6 +447,7 @@ def _make(compute, commit, breach_field: int):
                     for c in range(3):
                         seen[i, c] |= breach[i, c]
             _truth(f, ix, b, qp[_PER_DRONE])
+            _downwash(f, ix, rotor_force)  # nothing without it (no rows in DOWNWASH_PAR)
             if log_now:
                 _log_row(f, ix, cf, ci, b, log[row], rotor_force)
                 qp[_ROW] = row + 1

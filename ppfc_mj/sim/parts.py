@@ -57,7 +57,7 @@ def mixer_for(scene: Scene) -> Mixer:
 
 def make_parts(spec: RunSpec) -> LoopParts:
     scene = make_scene(spec)
-    plant = Plant(scene, Truth(spec.effects, spec.n_drones))
+    plant = Plant(scene, Truth(spec.effects, spec.n_drones), spec.downwash)
     mixer = mixer_for(scene)
     controller = controller_class(spec.controller_kind)(
         spec.controller_context, spec.controller_params

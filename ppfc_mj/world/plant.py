@@ -17,7 +17,9 @@ MuJoCo's site motors, or, on the ``"wrench"`` route, as the same rotor forces ap
 rotor sites: :meth:`Plant.apply_rotors` then adds ``R @ sum_k F_k w_k`` (``w_k`` the unit rotor
 wrench of ``Scene.rotor_wrench``) to the truth wrench in ``xfrc_applied`` before ``mj_step``.
 
-Rotor faults (:mod:`ppfc_mj.world.faults`) enter through :meth:`Plant.apply_fault`.
+With ``truth.downwash`` the truth force of each drone also has the downward push of the wakes
+of the drones above it (:mod:`ppfc_mj.world.effects.downwash`). Rotor faults
+(:mod:`ppfc_mj.world.faults`) enter through :meth:`Plant.apply_fault`.
 
 Every formula is a law (:mod:`ppfc_mj.rotation`, :mod:`ppfc_mj.world.rotors`,
 :func:`~ppfc_mj.world.effects.base.truth_wrench`) that the compiled step calls too.
@@ -35,6 +37,7 @@ from ppfc_mj.rotation import (
     rotate,
 )
 from ppfc_mj.world.effects.base import Truth, truth_wrench
+from ppfc_mj.world.effects.downwash import Downwash
 from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.rotors import clamp, rotor_output, rotor_sum
 from ppfc_mj.world.scene import Scene
@@ -76,9 +79,10 @@ class Plant:
         torque_body: ``(n, 3)`` true external torque applied last, body frame, N m.
         world: the values of the world series of the run (``ppfc_mj.sim.result.WORLD_SERIES``)
             by name, ``(n, w)`` each, as the effects set them last.
+        downwash: the downwash model (``None``: off).
     """
 
-    def __init__(self, scene: Scene, truth: Truth) -> None:
+    def __init__(self, scene: Scene, truth: Truth, downwash: Downwash | None = None) -> None:
         if not scene.contiguous:
             raise ValueError("Plant needs a scene whose only joints are the drones' free joints")
         n = scene.n_drones
@@ -93,6 +97,9 @@ class Plant:
         self.torque_body = np.zeros((n, 3))
         self.torque_world = np.zeros((n, 3))
         self.world: dict[str, np.ndarray] = {}
+        self.downwash = downwash
+        if downwash is not None:
+            self.world["downwash"] = np.zeros((n, 1))
         self._qpos = scene.qpos_view()
         self._qvel = scene.qvel_view()
         self._body_ids = scene.body_ids
@@ -145,9 +152,10 @@ class Plant:
     def apply_truth(self, t: float, exogenous: np.ndarray | None = None) -> None:
         """Write the truth effects of every drone into ``data.xfrc_applied``.
 
-        Sets :attr:`force_world` ``= c_f X_dot + f_exo`` and :attr:`torque_body`
-        ``= c_t Xi_dot + t_exo`` from the current ``qpos``/``qvel``; ``xfrc_applied`` gets
-        ``[force_world, R @ torque_body]``.
+        Sets :attr:`force_world` ``= c_f X_dot + f_exo`` (less the downwash on z, where the run
+        has it: :attr:`world` ``["downwash"]``) and :attr:`torque_body` ``= c_t Xi_dot + t_exo``
+        from the current ``qpos``/``qvel``; ``xfrc_applied`` gets ``[force_world, R @
+        torque_body]``.
 
         Args:
             t: time, s (normally :attr:`time`); the exogenous part is evaluated there...
@@ -157,6 +165,10 @@ class Plant:
         s = self._current()
         exo = self.truth.exogenous(np.array([t]))[0] if exogenous is None else exogenous
         self.force_world[...] = truth_wrench(self.truth.damping_force, s.velocity, exo[:, 0:3])
+        if self.downwash is not None:  # the wakes of the drones above: their last rotor forces
+            push = self.downwash.force(s.position, self.scene.rotor_force[self._rotor_ids])
+            self.world["downwash"][:, 0] = push
+            self.force_world[:, 2] -= push
         self.torque_body[...] = truth_wrench(self.truth.damping_torque, s.euler_rate, exo[:, 3:6])
         tb = self.torque_body
         self.torque_world[...] = np.stack(rotate(s.rotation, tb[:, 0], tb[:, 1], tb[:, 2]), 1)

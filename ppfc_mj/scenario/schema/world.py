@@ -6,6 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator
 
+from ppfc_mj.scenario.schema.downwash import Downwash
 from ppfc_mj.scenario.schema.types import (
     Float,
     NonNegFloat,
@@ -72,6 +73,7 @@ class TruthConfig(Strict):
     angular_drag: Float = 0.012
     force: tuple[SinusoidConfig, ...] = (SinusoidConfig(amplitude=(0.1, 0.1, 0.1)),)
     torque: tuple[SinusoidConfig, ...] = (SinusoidConfig(amplitude=(0.1, 0.1, 0.1)),)
+    downwash: Downwash = None  # off (false); true or a mapping: schema.downwash
 
 
 class SensorConfig(Strict):

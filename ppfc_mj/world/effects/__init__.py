@@ -5,7 +5,10 @@ registered under a name (:func:`~ppfc_mj.world.effects.base.truth_effect`); it b
 from the scenario's ``truth`` block and contributes a wrench linear in the drone's rates
 (velocity, Euler rates) and/or an exogenous part that depends on time only. Both backends apply
 the sum of all effects the same way (:class:`~ppfc_mj.world.effects.base.Truth`); a new effect
-of this form is one module plus its schema entry.
+of this form is one module plus its schema entry. An effect of another form is applied by the
+plant itself: :mod:`~ppfc_mj.world.effects.downwash` (a force that depends on where the other
+drones are and on their rotor forces) is built into ``RunSpec.downwash`` and registers no
+:class:`TruthEffect`.
 """
 
 from __future__ import annotations
