@@ -53,7 +53,7 @@ def main() -> int:
     print(f"paper_safe.yaml, 4 drones, 5 s, {args.backend}: loop time per physics step "
           f"(min of {args.repeats})")  # fmt: skip
     for name, t in best.items():
-        print(f"  {name:40s} {t * 1e6:7.2f} us  ({(t - base) * 1e6:+.2f} us)")
+        print(f"  {name:46s} {t * 1e6:7.2f} us  ({(t - base) * 1e6:+.2f} us)")
     return 0
 
 

@@ -21,9 +21,10 @@ the last physics step (``Scene.rotor_force``, the same array on both backends; a
 of ideal bidirectional rotors drives no downward wake and counts as 0). The pair term is the law
 :func:`downwash_force`; the numpy plant evaluates it on ``(n, n)`` arrays, the kernel in a double
 loop over the pairs with the upper drone above: O(n^2) per physics step. Measured on the compiled
-backend (``benchmarks/bench_rotor_effects.py``, 2-core machine): about 1 us a step at 4 drones
-(of 11-13 us), 30 us at 64 level drones (``grid_64``, of 140 us), 280 us at 256 (of 730 us):
-fine for the formations stacked in height that need it, a cost in large flat ones.
+backend (``benchmarks/bench_rotor_effects.py``, 2-core machine): under 1 us a step at 4 drones
+(of 11-13 us: within the noise), 30 us at 64 level drones (``grid_64``, of 140 us), 280 us at
+256 (of 730 us): fine for the formations stacked in height that need it, a cost in large flat
+ones.
 
 Not modelled: the wake's swirl and its deflection by wind or by the drone's own motion, ground
 effect, a drone's influence on the drone above, and the torque of an off-centre wake.
