@@ -42,6 +42,8 @@ from ppfc_mj.errors import PlatformError, ScenarioError
 from ppfc_mj.scenario import Scenario
 from ppfc_mj.world.comm import ChannelSpec
 from ppfc_mj.world.effects import TruthEffect, build_effects
+from ppfc_mj.world.effects.downwash import Downwash
+from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.platform import Platform
 from ppfc_mj.world.sensors import SensorModel, sensor_kinds
 from ppfc_mj.world.state import InitialState
@@ -87,6 +89,8 @@ class RunSpec:
     timing: Timing
     world_series: tuple[str, ...] = ()  # the WORLD_SERIES this run logs (ppfc_mj.sim.result)
     channel: ChannelSpec | None = None  # the drones' channel (distributed coupling only)
+    faults: tuple[RotorFault, ...] = ()  # rotor faults, in the order they take effect
+    downwash: Downwash | None = None  # truth.downwash (None: off)
 
     @property
     def n_drones(self) -> int:
@@ -166,6 +170,8 @@ def build(s: Scenario) -> RunSpec:
     if coupling == "distributed":  # perfect without a communication block
         loss = s.communication.loss if s.communication is not None else 0.0
         channel = ChannelSpec.of(topo.coupling, timing.control_dt, delay_steps, every, loss)
+    dw = s.truth.downwash
+    downwash = None if dw is None else Downwash.of(dw.spread, platforms)
     return RunSpec(
         scenario=s,
         platforms=platforms,
@@ -180,9 +186,38 @@ def build(s: Scenario) -> RunSpec:
         effects=build_effects(s.truth.model_dump(), mass, inertia),
         sensors=sensor_kinds()[s.sensors.kind].from_config(s.sensors.model_dump()),
         timing=timing,
-        world_series=("comm_age",) if s.communication is not None else (),
+        world_series=(("downwash",) if downwash is not None else ())
+        + (("comm_age",) if s.communication is not None else ()),
         channel=channel,
+        faults=_faults(s, platforms, timing),
+        downwash=downwash,
     )
+
+
+def _faults(s: Scenario, platforms: tuple[Platform, ...], timing: Timing) -> tuple[RotorFault, ...]:
+    """``faults``, checked against the run (drone, rotor, time), sorted by their step (faults of
+    one step in the file's order)."""
+    out = []
+    n = len(platforms)
+    for k, f in enumerate(s.faults):
+        key = f"faults[{k}]"
+        if f.drone >= n:
+            raise _err(s, f"{key}.drone", f"drone {f.drone} does not exist (drones are 0..{n - 1})")
+        if f.rotor > 3:
+            raise _err(s, f"{key}.rotor", f"rotor {f.rotor} does not exist (rotors are 0..3)")
+        step = int(round(f.time / timing.dt))
+        if step >= timing.n_steps:
+            raise _err(
+                s, f"{key}.time",
+                f"{f.time:g} s is not within the run (0 <= time < duration = {s.duration:g} s)",
+            )  # fmt: skip
+        p = platforms[f.drone]
+        lo = -math.inf if p.thrust_min is None else p.thrust_min
+        hi = math.inf if p.thrust_max is None else p.thrust_max
+        detail = RotorFault.describe(f.drone, f.rotor, f.kind, f.thrust_factor, f.value, lo, hi)
+        out.append(RotorFault(f.drone, f.rotor, step, step * timing.dt, f.kind, f.thrust_factor,
+                              f.value, detail))  # fmt: skip
+    return tuple(sorted(out, key=lambda f: f.step))
 
 
 def _controller(s: Scenario) -> type[Controller]:

@@ -18,6 +18,7 @@ from ppfc_mj.sim.neighbours import table_size, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES, series_shapes
 from ppfc_mj.world.comm import MESSAGE
+from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.plant import DIVERGED_POSITION_M, DIVERGENCE_WARNINGS, SINGULAR_PITCH_DEG
 
 __all__ = ["CompiledBackend"]
@@ -85,6 +86,10 @@ class CompiledBackend:
                 Field.COMM_HELD: (edges, MESSAGE),
                 Field.COMM_WEIGHT: (edges,),
                 Field.COMM_ARRIVALS: ins["arrivals"],
+                Field.ROTOR_FACTOR: n4,
+                Field.ROTOR_STUCK: n4,
+                Field.FORCE_NEXT: n4,
+                Field.DOWNWASH_PAR: (n if spec.downwash is not None else 0, 3),  # none: off
             }
         )
         ints = {
@@ -154,8 +159,13 @@ class CompiledBackend:
             (Field.CTRL_HI, scene.ctrl_hi),
             (Field.LAG_TAU, scene.lag_tau),
             (Field.LAG_GAIN, scene.lag_gain),
+            (Field.ROTOR_FACTOR, scene.rotor_factor),
+            (Field.ROTOR_STUCK, scene.rotor_stuck),
         ):
             b.fv(field)[...] = value
+        if spec.downwash is not None:  # reach, area, spread
+            dw = spec.downwash
+            b.fv(Field.DOWNWASH_PAR)[...] = np.stack([dw.reach, dw.area, np.full(n, dw.spread)], 1)
         b.fv(Field.PAIR_MIN)[:2], b.fv(Field.DRONE_MIN)[0] = np.inf, np.inf
         for field, value in (
             (IntField.ACT_ADR, scene.rotor_act_adr),
@@ -198,6 +208,14 @@ class CompiledBackend:
         self.min_distance, self.min_distance_time = pair_min[0], pair_min[2]
         drone_min = b.fv(Field.DRONE_MIN)
         self.drone_min = (drone_min[0], b.iv(IntField.DRONE_MIN_J), drone_min[1])
+
+    def apply_fault(self, fault: RotorFault) -> None:
+        """From now on the rotor of ``fault`` is weak or stuck: ``Plant.apply_fault`` (the
+        scene's arrays, the actuator gain, the stuck command), then the kernel's copies."""
+        self.parts.plant.apply_fault(fault)
+        scene = self.parts.scene
+        self.buffers.fv(Field.ROTOR_FACTOR)[...] = scene.rotor_factor
+        self.buffers.fv(Field.ROTOR_STUCK)[...] = scene.rotor_stuck
 
     def step(self, k: int) -> int:
         """The kernel for physics step ``k``; its :class:`~ppfc_mj.sim.events.Code` bits."""

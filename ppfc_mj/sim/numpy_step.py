@@ -21,6 +21,7 @@ from ppfc_mj.sim.neighbours import nearest_by_blocks, nearest_from_pairs, uses_g
 from ppfc_mj.sim.parts import Inputs, LoopParts
 from ppfc_mj.sim.result import series_shapes
 from ppfc_mj.world.comm import Channel
+from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.sensors import corrupt
 from ppfc_mj.world.state import DroneState
 
@@ -126,6 +127,10 @@ class NumpyStep:
         received = self.channel.exchange(c, message, inputs.arrivals[row] if inputs.lossy else None)
         self.parts.plant.world["comm_age"] = self.channel.age
         return received.copy()
+
+    def apply_fault(self, fault: RotorFault) -> None:
+        """From now on the rotor of ``fault`` is weak or stuck (``Plant.apply_fault``)."""
+        self.parts.plant.apply_fault(fault)
 
     def refill(self, start: int) -> None:
         """Sample the inputs' block that begins at step ``start``."""

@@ -17,6 +17,10 @@ MuJoCo's site motors, or, on the ``"wrench"`` route, as the same rotor forces ap
 rotor sites: :meth:`Plant.apply_rotors` then adds ``R @ sum_k F_k w_k`` (``w_k`` the unit rotor
 wrench of ``Scene.rotor_wrench``) to the truth wrench in ``xfrc_applied`` before ``mj_step``.
 
+With ``truth.downwash`` the truth force of each drone also has the downward push of the wakes
+of the drones above it (:mod:`ppfc_mj.world.effects.downwash`). Rotor faults
+(:mod:`ppfc_mj.world.faults`) enter through :meth:`Plant.apply_fault`.
+
 Every formula is a law (:mod:`ppfc_mj.rotation`, :mod:`ppfc_mj.world.rotors`,
 :func:`~ppfc_mj.world.effects.base.truth_wrench`) that the compiled step calls too.
 """
@@ -33,7 +37,9 @@ from ppfc_mj.rotation import (
     rotate,
 )
 from ppfc_mj.world.effects.base import Truth, truth_wrench
-from ppfc_mj.world.rotors import clamp, rotor_sum
+from ppfc_mj.world.effects.downwash import Downwash
+from ppfc_mj.world.faults import RotorFault
+from ppfc_mj.world.rotors import clamp, rotor_output, rotor_sum
 from ppfc_mj.world.scene import Scene
 from ppfc_mj.world.state import DroneState
 
@@ -73,9 +79,10 @@ class Plant:
         torque_body: ``(n, 3)`` true external torque applied last, body frame, N m.
         world: the values of the world series of the run (``ppfc_mj.sim.result.WORLD_SERIES``)
             by name, ``(n, w)`` each, as the effects set them last.
+        downwash: the downwash model (``None``: off).
     """
 
-    def __init__(self, scene: Scene, truth: Truth) -> None:
+    def __init__(self, scene: Scene, truth: Truth, downwash: Downwash | None = None) -> None:
         if not scene.contiguous:
             raise ValueError("Plant needs a scene whose only joints are the drones' free joints")
         n = scene.n_drones
@@ -90,6 +97,9 @@ class Plant:
         self.torque_body = np.zeros((n, 3))
         self.torque_world = np.zeros((n, 3))
         self.world: dict[str, np.ndarray] = {}
+        self.downwash = downwash
+        if downwash is not None:
+            self.world["downwash"] = np.zeros((n, 1))
         self._qpos = scene.qpos_view()
         self._qvel = scene.qvel_view()
         self._body_ids = scene.body_ids
@@ -104,7 +114,8 @@ class Plant:
         )
         self._act_adr = scene.rotor_act_adr  # (n, 4), -1 for ideal rotors
         self._lagged = self._act_adr >= 0
-        self._rotor_next = np.zeros((n, 4))
+        self._rotor_next = np.zeros((n, 4))  # the motors' state in the coming step (wrench route)
+        self._force_next = np.zeros((n, 4))  # ... and the rotors' force
         self.read()
 
     @property
@@ -141,9 +152,10 @@ class Plant:
     def apply_truth(self, t: float, exogenous: np.ndarray | None = None) -> None:
         """Write the truth effects of every drone into ``data.xfrc_applied``.
 
-        Sets :attr:`force_world` ``= c_f X_dot + f_exo`` and :attr:`torque_body`
-        ``= c_t Xi_dot + t_exo`` from the current ``qpos``/``qvel``; ``xfrc_applied`` gets
-        ``[force_world, R @ torque_body]``.
+        Sets :attr:`force_world` ``= c_f X_dot + f_exo`` (less the downwash on z, where the run
+        has it: :attr:`world` ``["downwash"]``) and :attr:`torque_body` ``= c_t Xi_dot + t_exo``
+        from the current ``qpos``/``qvel``; ``xfrc_applied`` gets ``[force_world, R @
+        torque_body]``.
 
         Args:
             t: time, s (normally :attr:`time`); the exogenous part is evaluated there...
@@ -153,6 +165,10 @@ class Plant:
         s = self._current()
         exo = self.truth.exogenous(np.array([t]))[0] if exogenous is None else exogenous
         self.force_world[...] = truth_wrench(self.truth.damping_force, s.velocity, exo[:, 0:3])
+        if self.downwash is not None:  # the wakes of the drones above: their last rotor forces
+            push = self.downwash.force(s.position, self.scene.rotor_force[self._rotor_ids])
+            self.world["downwash"][:, 0] = push
+            self.force_world[:, 2] -= push
         self.torque_body[...] = truth_wrench(self.truth.damping_torque, s.euler_rate, exo[:, 3:6])
         tb = self.torque_body
         self.torque_world[...] = np.stack(rotate(s.rotation, tb[:, 0], tb[:, 1], tb[:, 2]), 1)
@@ -161,7 +177,8 @@ class Plant:
         xfrc[self._body_ids, 3:6] = self.torque_world
 
     def set_thrusts(self, thrusts: np.ndarray) -> None:
-        """Command rotor thrusts, ``(n, 4)`` N, into ``data.ctrl`` (clamped by ctrlrange there).
+        """Command rotor thrusts, ``(n, 4)`` N, into ``data.ctrl`` (clamped by ctrlrange there);
+        a stuck rotor gets its stuck command instead (:meth:`apply_fault`).
 
         Raises:
             ValueError: on a wrong shape or a non-finite thrust (MuJoCo would silently zero it).
@@ -172,6 +189,9 @@ class Plant:
         if not np.isfinite(f).all():
             bad = np.flatnonzero(~np.isfinite(f).all(axis=1)).tolist()
             raise ValueError(f"non-finite rotor thrust commanded for drones {bad}")
+        stuck = ~np.isnan(self.scene.rotor_stuck)  # NaN: not stuck
+        if stuck.any():
+            f = np.where(stuck, self.scene.rotor_stuck, f)
         if self.ctrl_contiguous:
             self.scene.rotor_ctrl[:] = f.ravel()
         else:
@@ -185,7 +205,8 @@ class Plant:
         """``(n, 4)`` rotor thrusts as a drone measures them now (motor-speed telemetry), N.
 
         Lagged motors report their current state (``data.act``); ideal rotors produce exactly
-        their command, clipped to the rotor limits. This is what the disturbance observer is fed:
+        their command, clipped to the rotor limits; each times the rotor's factor (a weak rotor
+        reports what it really gives). This is what the disturbance observer is fed:
         fed the *commanded* thrust instead, it takes the motor lag for a disturbance and, with an
         observer gain far above ``1 / tau``, destabilises the loop (measured on realistic.yaml).
         """
@@ -193,7 +214,7 @@ class Plant:
         out = clamp(sc.rotor_ctrl[self._rotor_ids], sc.thrust_min[:, None], sc.thrust_max[:, None])
         if self._lagged.any():
             out[self._lagged] = sc.rotor_act[self._act_adr[self._lagged]]
-        return out
+        return rotor_output(sc.rotor_factor, out)
 
     def apply_rotors(self) -> None:
         """Wrench route: add the rotor forces of the coming step to ``xfrc_applied`` (after
@@ -201,7 +222,9 @@ class Plant:
         if not self.wrench_route:
             return
         s = self._current()
-        f = self.scene.rotor_force_next(out=self._rotor_next)
+        state = self.scene.rotor_state_next(out=self._rotor_next)
+        f = self._force_next
+        f[...] = rotor_output(self.scene.rotor_factor, state)
         w = self.scene.rotor_wrench  # (n, 4, 6)
         body = [rotor_sum(*(f[:, k] for k in range(4)), *(w[:, k, c] for k in range(4)))
                 for c in range(6)]  # fmt: skip
@@ -215,10 +238,25 @@ class Plant:
         """Wrench route, after ``mj_step``: the motors' filter state and force of that step."""
         if not self.wrench_route:
             return
-        f = self._rotor_next
         if self._lagged.any():
-            self.scene.rotor_act[self._act_adr[self._lagged]] = f[self._lagged]
-        self.scene.rotor_force[:] = f.ravel()
+            self.scene.rotor_act[self._act_adr[self._lagged]] = self._rotor_next[self._lagged]
+        self.scene.rotor_force[:] = self._force_next.ravel()
+
+    def apply_fault(self, fault: RotorFault) -> None:
+        """From now on, the rotor of ``fault`` is weak or stuck (:mod:`ppfc_mj.world.faults`).
+
+        Weak: :attr:`Scene.rotor_factor` and, on the actuator route, the actuator's gain
+        (``model.actuator_gainprm``; :meth:`Scene.reset` restores both). Stuck: its command in
+        ``data.ctrl`` (``rotor_ctrl``) is the stuck value now and at every later command.
+        """
+        sc, i, k = self.scene, fault.drone, fault.rotor
+        if fault.kind == "weak":
+            sc.rotor_factor[i, k] = fault.thrust_factor
+            if not self.wrench_route:
+                self.model.actuator_gainprm[sc.actuator_ids[i, k], 0] = fault.thrust_factor
+        else:
+            sc.rotor_stuck[i, k] = fault.value
+            sc.rotor_ctrl[self._rotor_ids[i, k]] = fault.value
 
     def step(self) -> None:
         """One physics step: :meth:`apply_rotors`, ``mujoco.mj_step``, :meth:`advance_rotors`."""

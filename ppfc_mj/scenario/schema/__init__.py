@@ -31,6 +31,7 @@ from ppfc_mj.scenario.schema.controller import (
     PPFCConfig,
     SMCConfig,
 )
+from ppfc_mj.scenario.schema.faults import FaultConfig
 from ppfc_mj.scenario.schema.reference import PATH_CONFIGS, YAW_CONFIGS, ReferenceConfig
 from ppfc_mj.scenario.schema.types import (
     Float,
@@ -74,6 +75,7 @@ __all__ = [
     "SensorConfig",
     "ReferenceConfig",
     "CommunicationConfig",
+    "FaultConfig",
 ]
 
 EXPECTABLE = (
@@ -201,6 +203,7 @@ class Scenario(Strict):
     funnel: FunnelConfig = FunnelConfig()
     controller: ControllerConfig = ControllerConfig()
     communication: CommunicationConfig | None = None  # the channel between the drones
+    faults: tuple[FaultConfig, ...] = ()  # rotors that weaken or stick (schema.faults)
     safety: SafetyConfig = SafetyConfig()
     logging: LoggingConfig = LoggingConfig()
     metrics: MetricsConfig = MetricsConfig()
