@@ -39,7 +39,8 @@ from ppfc_mj.control.laws.funnel import Funnel
 from ppfc_mj.control.topology import Topology, TopologyError
 from ppfc_mj.errors import PlatformError, ScenarioError
 from ppfc_mj.scenario import Scenario
-from ppfc_mj.world.effects import TruthEffect, build_effects
+from ppfc_mj.scenario.schema.wind import MAX_ALTITUDE_M
+from ppfc_mj.world.effects import RunFacts, TruthEffect, build_effects
 from ppfc_mj.world.platform import Platform
 from ppfc_mj.world.sensors import SensorModel, sensor_kinds
 from ppfc_mj.world.state import InitialState
@@ -154,6 +155,9 @@ def build(s: Scenario) -> RunSpec:
         raise _err(s, "controller.params", f"{kind}.params_from raised "
                    f"{type(exc).__name__}: {first}") from None  # fmt: skip
     context = ControllerContext(topo, fun, mass, inertia, ph.gravity, 1.0 / ph.control_rate)
+    facts = RunFacts(ph.timestep, s.seed, np.array([d.position for d in s.drones], dtype=float))
+    _check_wind_altitude(s, facts.positions)
+    effects = build_effects(s.truth.model_dump(), mass, inertia, facts)
     return RunSpec(
         scenario=s,
         platforms=platforms,
@@ -165,10 +169,26 @@ def build(s: Scenario) -> RunSpec:
         controller_context=context,
         controller_params=params,
         reference=ref,
-        effects=build_effects(s.truth.model_dump(), mass, inertia),
+        effects=effects,
         sensors=sensor_kinds()[s.sensors.kind].from_config(s.sensors.model_dump()),
         timing=timing,
+        world_series=("wind",) if s.truth.wind is not None else (),
     )
+
+
+def _check_wind_altitude(s: Scenario, positions: np.ndarray) -> None:
+    """The turbulence's default altitude (the drones' mean initial one) within the Dryden
+    low-altitude model (an explicit ``altitude`` is checked by the schema)."""
+    wind = s.truth.wind
+    if wind is None or wind.turbulence is None or wind.turbulence.altitude is not None:
+        return
+    h = float(positions[:, 2].mean())
+    if h > MAX_ALTITUDE_M:
+        raise _err(
+            s, "truth.wind.turbulence.altitude",
+            f"the drones' mean initial altitude {h:g} m is above the {MAX_ALTITUDE_M:g} m "
+            "(1000 ft) of the low-altitude Dryden model: give altitude",
+        )  # fmt: skip
 
 
 def _controller(s: Scenario) -> type[Controller]:

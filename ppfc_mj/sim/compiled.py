@@ -53,6 +53,8 @@ class CompiledBackend:
                 Field.REF: ins["reference"],
                 Field.EXO: ins["exogenous"],
                 Field.NOISE: ins["noise"],
+                Field.WIND_IN: ins["wind"],
+                Field.AIR_DRAG: (n, 2),
                 Field.QUAT: n4,
                 Field.ROTATION: (n, 3, 3),
                 Field.M_ROTATION: (n, 3, 3),
@@ -101,8 +103,9 @@ class CompiledBackend:
         }
         b = self.buffers = Layout(floats, ints)
         self.inputs = Inputs(
-            spec, plant.truth, rng, b.fv(Field.REF), b.fv(Field.EXO), b.fv(Field.NOISE)
-        )
+            spec, plant.truth, rng, b.fv(Field.REF), b.fv(Field.EXO), b.fv(Field.NOISE),
+            b.fv(Field.WIND_IN),
+        )  # fmt: skip
         b.fv(Field.PAR)[:] = [
             tm.dt, DIVERGED_POSITION_M, np.sin(np.radians(SINGULAR_PITCH_DEG)), watch.cutoff
         ]  # fmt: skip
@@ -119,11 +122,13 @@ class CompiledBackend:
             spec.scenario.controller.on_breach == "stop",
             self.inputs.block,
             grid,
+            plant.truth.wind_width if plant.truth.windy else 0,
         ]
         for field, value in (
             (Field.OFFSETS, spec.offsets),
             (Field.DAMP_F, plant.truth.damping_force),
             (Field.DAMP_T, plant.truth.damping_torque),
+            (Field.AIR_DRAG, plant.truth.air_drag),
             (Field.INV, mixer.inverse),
             (Field.ALLOC, mixer.allocation),
             (Field.THRUST_MIN, mixer.thrust_min),

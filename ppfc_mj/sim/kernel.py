@@ -5,9 +5,10 @@ through the same laws, drone by drone: the rotors' state after the previous ``mj
 route), the state read-out, the watched pairs' minima, every drone's nearest neighbour and its
 minimum (:mod:`ppfc_mj.sim.neighbours`), the divergence check; on control
 steps the desired states, the measurement, the controller's compiled ``compute``, the mixer, the
-rotor commands, the measured rotor thrusts and the controller's ``commit``; the truth effects,
-the logged row and the wrench route's rotor wrench. Python keeps ``mj_step``, contacts and
-events. This module holds only the buffer layout and that order: every formula is a law.
+rotor commands, the measured rotor thrusts and the controller's ``commit``; the truth effects
+(with the wind's airspeed drag), the logged row and the wrench route's rotor wrench. Python
+keeps ``mj_step``, contacts and events. This module holds only the buffer layout and that
+order: every formula is a law.
 
 The kernel is made per controller kind by :func:`kernel_for` (a closure over the controller's
 compiled ``compute`` and ``commit`` and the law version, see :mod:`ppfc_mj.jitkit`), compiled
@@ -48,6 +49,7 @@ from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_grid
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES
 from ppfc_mj.world.effects.base import truth_wrench
+from ppfc_mj.world.effects.wind import airspeed_drag
 from ppfc_mj.world.rotors import clamp, lagged_force, rotor_sum
 from ppfc_mj.world.sensors import corrupt
 
@@ -59,7 +61,7 @@ Field = IntEnum(  # float fields
     "BODY_RATE M_POSITION M_VELOCITY M_EULER M_EULER_RATE M_ROTATION X_D V_D A_D YAW_D WRENCH "
     "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
-    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE",
+    "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE WIND_IN AIR_DRAG",
     start=0,
 )
 IntField = IntEnum(  # int fields
@@ -71,7 +73,7 @@ IntField = IntEnum(  # int fields
 # Field.PAR: step, runaway distance, sin of the singular pitch, neighbour-search cutoff
 _DT, _FAR, _SINGULAR, _CUTOFF = range(4)
 _N, _STEPS, _EVERY_CTRL, _EVERY_LOG, _START, _PER_DRONE, _NOISY, _WRENCH, _ROW, _STOP = range(10)
-_BLOCK, _GRID = 10, 11
+_BLOCK, _GRID, _WIND = 10, 11, 12  # _WIND: rows of the wind table (0: still air)
 # The four measured channels, true and measured, are consecutive fields in the sensors' order.
 assert [
     Field.VELOCITY - Field.POSITION,
@@ -80,7 +82,7 @@ assert [
 ] == [1, 2, 3]
 assert [Field.M_EULER_RATE - Field.M_POSITION, Field.M_EULER - Field.M_POSITION] == [3, 2]
 N_PAR, N_FPAR, ROW, BLOCK_START = (
-    12,
+    13,
     4,
     _ROW,
     _START,
@@ -250,8 +252,9 @@ def _applied_wrench(f, ix, ctrl, act):
 
 
 @njit
-def _truth(f, ix, b, per_drone):
-    """Plant.apply_truth: effect forces and body torques; the torques in the world frame."""
+def _truth(f, ix, b, per_drone, wind_rows):
+    """Plant.apply_truth: effect forces (and airspeed drag, wind_rows > 0) and body torques;
+    the torques in the world frame; the wind at each drone."""
     exo, rot = fv3(f, ix, Field.EXO, per_drone, 6), fv3(f, ix, Field.ROTATION, 3, 3)
     vel, rate = fv2(f, ix, Field.VELOCITY, 3), fv2(f, ix, Field.EULER_RATE, 3)
     cf, ct = fv2(f, ix, Field.DAMP_F, 3), fv2(f, ix, Field.DAMP_T, 3)
@@ -264,6 +267,15 @@ def _truth(f, ix, b, per_drone):
             fw[i, c] = truth_wrench(cf[i, c], vel[i, c], exo[b, e, c])
             tb[i, c] = truth_wrench(ct[i, c], rate[i, c], exo[b, e, 3 + c])
         tw[i, 0], tw[i, 1], tw[i, 2] = rotate(rot[i], tb[i, 0], tb[i, 1], tb[i, 2])
+    if wind_rows > 0:
+        table, wind = fv3(f, ix, Field.WIND_IN, wind_rows, 3), fv2(f, ix, Field.WIND, 3)
+        k = fv2(f, ix, Field.AIR_DRAG, 2)
+        for i in range(vel.shape[0]):
+            wind[i, :] = table[b, i if wind_rows > 1 else 0]
+            drag = airspeed_drag(k[i, 0], k[i, 1], vel[i, 0], vel[i, 1], vel[i, 2],
+                                 wind[i, 0], wind[i, 1], wind[i, 2])  # fmt: skip
+            for c in range(3):
+                fw[i, c] = fw[i, c] + drag[c]
 
 
 @njit
@@ -417,7 +429,7 @@ def _make(compute, commit, breach_field: int):
                 for i in range(n):
                     for c in range(3):
                         seen[i, c] |= breach[i, c]
-            _truth(f, ix, b, qp[_PER_DRONE])
+            _truth(f, ix, b, qp[_PER_DRONE], qp[_WIND])
             if log_now:
                 _log_row(f, ix, cf, ci, b, log[row], rotor_force)
                 qp[_ROW] = row + 1

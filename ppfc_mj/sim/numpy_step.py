@@ -103,7 +103,7 @@ class NumpyStep:
             # The controller integrates the wrench the rotors really produce (motor telemetry).
             ctrl.commit(p.mixer.thrusts_to_wrench(plant.measured_thrusts()), meas)
             self.in_breach |= ctrl.breach
-        plant.apply_truth(t, inputs.exogenous[b])
+        plant.apply_truth(t, inputs.exogenous[b], inputs.wind[b] if inputs.windy else None)
         if log_now:
             self._log_row(state, inputs.reference[b])
         return code

@@ -3,7 +3,7 @@
 :func:`make_parts` composes the scene, the plant with its truth effects, the mixer (from the
 compiled model's rotor geometry and limits) and the controller. :class:`Inputs` holds what
 depends on time only, sampled in blocks of steps: the reference, the truth effects' exogenous
-part and the sensor noise. Both backends read the same blocks.
+part, the wind and the sensor noise. Both backends read the same blocks.
 """
 
 from __future__ import annotations
@@ -79,6 +79,8 @@ class Inputs:
         reference: ``(block, COLUMNS)`` reference rows (``ppfc_mj.reference.COLUMNS``), one per
             physics step.
         exogenous: ``(block, m, 6)`` the truth effects' exogenous force and torque.
+        wind: ``(block, m, 3)`` the wind at the drones, m/s (``m`` = n with turbulence, else 1;
+            empty in still air).
         noise: ``(block / every_ctrl, 4, n, 3)`` sensor corruption, one per control step
             (empty without noise).
         start: the first physics step of the current block; ``block`` its length. A step
@@ -96,16 +98,19 @@ class Inputs:
         reference: np.ndarray | None = None,
         exogenous: np.ndarray | None = None,
         noise: np.ndarray | None = None,
+        wind: np.ndarray | None = None,
     ) -> None:
         n, timing = spec.n_drones, spec.timing
         chunk = _control_steps_per_block(n)
         self.block = chunk * timing.every_ctrl
         self.spec, self.truth, self.rng = spec, truth, rng
         self.noisy = spec.sensors.noisy
+        self.windy = truth.windy
         shapes = self.shapes(spec, truth)
         self.reference = np.zeros(shapes["reference"]) if reference is None else reference
         self.exogenous = np.zeros(shapes["exogenous"]) if exogenous is None else exogenous
         self.noise = np.zeros(shapes["noise"]) if noise is None else noise
+        self.wind = np.zeros(shapes["wind"]) if wind is None else wind
         self.start = -self.block  # no block yet: the first step asks for one
 
     @staticmethod
@@ -116,6 +121,7 @@ class Inputs:
             "reference": (block, COLUMNS),
             "exogenous": (block, truth.width, 6),
             "noise": (chunk if spec.sensors.noisy else 0, 4, n, 3),
+            "wind": (block if truth.windy else 0, truth.wind_width, 3),
         }
 
     def fill(self, start: int) -> None:
@@ -123,6 +129,8 @@ class Inputs:
         t = (start + np.arange(self.block)) * self.spec.timing.dt
         self.spec.reference.table(t, out=self.reference)
         self.truth.exogenous(t, out=self.exogenous)
+        if self.windy:
+            self.truth.wind(t, out=self.wind)
         if self.noisy:
             self.spec.sensors.draw(self.rng, self.noise)
         self.start = start

@@ -10,7 +10,9 @@ truth effects (:class:`~ppfc_mj.world.effects.Truth`) and is never shown to it. 
 
 The effects enter as an external wrench on each drone's base (``data.xfrc_applied``, world frame,
 at the centre of mass): ``force_world = c_f X_dot + f_exo(t)`` and ``torque_body = c_t Xi_dot +
-t_exo(t)``, the torque rotated to the world frame as ``R @ torque_body``.
+t_exo(t)``, the torque rotated to the world frame as ``R @ torque_body``. A wind
+(``truth.wind``) adds the drag of the airspeed ``X_dot - wind`` to ``force_world``
+(:func:`~ppfc_mj.world.effects.wind.airspeed_drag`) and sets ``world["wind"]``.
 
 Rotor thrusts reach the bodies by the scene's route (:mod:`ppfc_mj.world.scene`): through
 MuJoCo's site motors, or, on the ``"wrench"`` route, as the same rotor forces applied at the
@@ -33,6 +35,7 @@ from ppfc_mj.rotation import (
     rotate,
 )
 from ppfc_mj.world.effects.base import Truth, truth_wrench
+from ppfc_mj.world.effects.wind import airspeed_drag
 from ppfc_mj.world.rotors import clamp, rotor_sum
 from ppfc_mj.world.scene import Scene
 from ppfc_mj.world.state import DroneState
@@ -138,21 +141,34 @@ class Plant:
         )
         return s if fresh else self.read()
 
-    def apply_truth(self, t: float, exogenous: np.ndarray | None = None) -> None:
+    def apply_truth(
+        self, t: float, exogenous: np.ndarray | None = None, wind: np.ndarray | None = None
+    ) -> None:
         """Write the truth effects of every drone into ``data.xfrc_applied``.
 
-        Sets :attr:`force_world` ``= c_f X_dot + f_exo`` and :attr:`torque_body`
+        Sets :attr:`force_world` ``= c_f X_dot + f_exo`` (plus, in a wind, the airspeed drag
+        ``-(k_lin + k_quad |v_a|) v_a``, ``v_a = X_dot - wind``) and :attr:`torque_body`
         ``= c_t Xi_dot + t_exo`` from the current ``qpos``/``qvel``; ``xfrc_applied`` gets
         ``[force_world, R @ torque_body]``.
 
         Args:
-            t: time, s (normally :attr:`time`); the exogenous part is evaluated there...
+            t: time, s (normally :attr:`time`); the exogenous part and the wind are evaluated
+                there...
             exogenous: ...unless given: its ``(m, 6)`` row (``m`` = 1 or ``n``), as the closed
-                loop passes it from its block of samples.
+                loop passes it from its block of samples;
+            wind: the same for the wind, ``(m, 3)`` m/s (ignored in still air).
         """
         s = self._current()
         exo = self.truth.exogenous(np.array([t]))[0] if exogenous is None else exogenous
         self.force_world[...] = truth_wrench(self.truth.damping_force, s.velocity, exo[:, 0:3])
+        if self.truth.windy:
+            w = self.truth.wind(np.array([t]))[0] if wind is None else wind
+            w = np.broadcast_to(w, s.velocity.shape)
+            k, v = self.truth.air_drag, s.velocity
+            drag = airspeed_drag(k[:, 0], k[:, 1], v[:, 0], v[:, 1], v[:, 2],
+                                 w[:, 0], w[:, 1], w[:, 2])  # fmt: skip
+            self.force_world += np.stack(drag, axis=1)
+            self.world["wind"] = np.array(w)
         self.torque_body[...] = truth_wrench(self.truth.damping_torque, s.euler_rate, exo[:, 3:6])
         tb = self.torque_body
         self.torque_world[...] = np.stack(rotate(s.rotation, tb[:, 0], tb[:, 1], tb[:, 2]), 1)

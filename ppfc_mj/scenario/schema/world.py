@@ -14,6 +14,7 @@ from ppfc_mj.scenario.schema.types import (
     Vec3,
     per_axis,
 )
+from ppfc_mj.scenario.schema.wind import WindConfig
 
 __all__ = [
     "PhysicsConfig",
@@ -72,6 +73,7 @@ class TruthConfig(Strict):
     angular_drag: Float = 0.012
     force: tuple[SinusoidConfig, ...] = (SinusoidConfig(amplitude=(0.1, 0.1, 0.1)),)
     torque: tuple[SinusoidConfig, ...] = (SinusoidConfig(amplitude=(0.1, 0.1, 0.1)),)
+    wind: WindConfig | None = None
 
 
 class SensorConfig(Strict):

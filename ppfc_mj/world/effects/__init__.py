@@ -13,20 +13,26 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from ppfc_mj.world.effects.base import Truth, TruthEffect, effect_kinds, truth_effect
+from ppfc_mj.world.effects.base import RunFacts, Truth, TruthEffect, effect_kinds, truth_effect
 
-__all__ = ["Truth", "TruthEffect", "truth_effect", "effect_kinds", "build_effects"]
+__all__ = ["Truth", "TruthEffect", "RunFacts", "truth_effect", "effect_kinds", "build_effects"]
 
 for _info in pkgutil.iter_modules(__path__):  # every effect module registers itself
     if _info.name != "base":
         importlib.import_module(f"{__name__}.{_info.name}")
 
 
-def build_effects(truth: dict, mass, inertia) -> tuple[TruthEffect, ...]:
-    """Every registered effect that the ``truth`` mapping configures, in registry order."""
+def build_effects(
+    truth: dict, mass, inertia, facts: RunFacts | None = None
+) -> tuple[TruthEffect, ...]:
+    """Every registered effect that the ``truth`` mapping configures, in registry order (given
+    the run's ``facts``, through ``from_run``)."""
     out = []
     for cls in effect_kinds().values():
-        effect = cls.from_truth(truth, mass, inertia)
+        if facts is None:
+            effect = cls.from_truth(truth, mass, inertia)
+        else:
+            effect = cls.from_run(truth, mass, inertia, facts)
         if effect is not None:
             out.append(effect)
     return tuple(out)

@@ -9,25 +9,45 @@ with ``c_f``, ``c_t`` ``(n, 3)`` coefficients (element-wise, per axis) and an ex
 depends on time only, sampled in blocks of steps as a table ``(T, m, 6)`` (``m = 1``: the same
 for every drone; ``m = n``: per drone). The torque is rotated to the world frame with the
 true attitude before it enters ``xfrc_applied``.
+
+An effect may also blow a wind (:meth:`TruthEffect.wind`, a time-only table ``(T, m, 3)`` m/s,
+world frame) and give the drag of the airspeed ``v_a = X_dot - wind``
+(:meth:`TruthEffect.airspeed_drag`): the force ``-(k_lin + k_quad |v_a|) v_a`` is added to
+``force_world`` (:func:`~ppfc_mj.world.effects.wind.airspeed_drag`). At most one effect does.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from ppfc_mj.lawkit import law
 from ppfc_mj.registry import Registry
 
-__all__ = ["TruthEffect", "Truth", "truth_effect", "effect_kinds", "truth_wrench"]
+__all__ = ["TruthEffect", "Truth", "RunFacts", "truth_effect", "effect_kinds", "truth_wrench"]
 
 
 @law
 def truth_wrench(coefficient, rate, exogenous):
     """One component of an effect wrench: ``c * rate + exogenous``."""
     return coefficient * rate + exogenous
+
+
+@dataclass(frozen=True)
+class RunFacts:
+    """What an effect may need of its run beyond the ``truth`` block.
+
+    Attributes:
+        dt: the physics step, s. seed: the scenario's ``seed``.
+        positions: ``(n, 3)`` the drones' initial positions, m.
+    """
+
+    dt: float
+    seed: int
+    positions: np.ndarray
 
 
 class TruthEffect(ABC):
@@ -43,12 +63,29 @@ class TruthEffect(ABC):
             mass, inertia: the drones' true ``(n,)`` masses and ``(n, 3)`` inertias.
         """
 
+    @classmethod
+    def from_run(
+        cls, truth: dict, mass: np.ndarray, inertia: np.ndarray, facts: RunFacts
+    ) -> TruthEffect | None:
+        """:meth:`from_truth` for a built run: an effect that needs the run's step, seed or
+        initial positions (:class:`RunFacts`) overrides this one."""
+        return cls.from_truth(truth, mass, inertia)
+
     def damping(self) -> tuple[np.ndarray, np.ndarray] | None:
         """``(c_f, c_t)``, ``(n, 3)`` each, or ``None``."""
         return None
 
     def exogenous(self, t: np.ndarray) -> np.ndarray | None:
         """``(T, m, 6)`` world force and body torque at the times ``t``, or ``None``."""
+        return None
+
+    def airspeed_drag(self) -> np.ndarray | None:
+        """``(n, 2)`` per drone ``[k_lin, k_quad]`` (kg/s, kg/m) of the airspeed drag, or
+        ``None`` (an effect that gives it gives :meth:`wind` too)."""
+        return None
+
+    def wind(self, t: np.ndarray, out: np.ndarray | None = None) -> np.ndarray | None:
+        """``(T, m, 3)`` wind velocity at the times ``t`` (m/s, world frame), or ``None``."""
         return None
 
 
@@ -71,6 +108,8 @@ class Truth:
     Attributes:
         damping_force, damping_torque: ``(n, 3)`` summed coefficients ``c_f``, ``c_t``.
         per_drone: whether the exogenous table has one row per drone (else one for all).
+        windy: whether an effect blows a wind (then ``air_drag``, ``(n, 2)`` its ``[k_lin,
+            k_quad]``, and ``wind_width``, the rows of its table per time: ``n`` or 1).
     """
 
     def __init__(self, effects: Sequence[TruthEffect], n: int) -> None:
@@ -85,6 +124,13 @@ class Truth:
                 self.damping_torque = self.damping_torque + d[1]
         probe = [e.exogenous(np.zeros(1)) for e in self.effects]
         self.per_drone = any(p is not None and p.shape[1] > 1 for p in probe)
+        blowing = [e for e in self.effects if e.airspeed_drag() is not None]
+        if len(blowing) > 1:
+            raise ValueError("at most one truth effect may blow a wind")
+        self._wind = blowing[0] if blowing else None
+        self.windy = self._wind is not None
+        self.air_drag = np.zeros((n, 2)) if self._wind is None else self._wind.airspeed_drag()
+        self.wind_width = 1 if self._wind is None else self._wind.wind(np.zeros(1)).shape[1]
 
     @property
     def width(self) -> int:
@@ -103,3 +149,13 @@ class Truth:
             if table is not None:
                 out += table
         return out
+
+    def wind(self, t: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``(T, wind_width, 3)``: the wind at the times ``t`` (zero in still air)."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        if self._wind is None:
+            if out is None:
+                return np.zeros((t.size, 1, 3))
+            out[...] = 0.0
+            return out
+        return self._wind.wind(t, out)
