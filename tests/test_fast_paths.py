@@ -51,7 +51,7 @@ def assert_same_run(
         [e.value or 0.0 for e in fast.events], [e.value or 0.0 for e in ref.events], rtol=1e-12
     )
     np.testing.assert_array_equal(fast.t, ref.t)
-    assert set(fast.series) == set(ref.series) == set(LOGGED_SERIES)
+    assert set(fast.series) == set(ref.series) == set(LOGGED_SERIES) | set(ref.spec.world_series)
     assert list(fast.series) == list(ref.series)
     err = np.abs(fast.position - ref.position).max()
     assert err <= position_tol, f"positions differ by {err:.3g} m"
@@ -173,6 +173,11 @@ FEATURES = {
         "ablation_no_estimators", "reference.path={kind: hover, position: [1, 1, 1]}",
     ),
     "several disturbance terms": ("harsh_disturbance",),
+    "wind: moderate turbulence and a gust through the airspeed drag, on the realistic platform": (
+        "realistic",
+        "truth.wind={mean: [1, 0.5, 0], turbulence: {intensity: moderate}, "
+        "gusts: [{time: 0.5, duration: 1, amplitude: [0, 2, -0.5]}]}",
+    ),
     "breach, stop": ("paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4"),
     "breaches, continue": (  # until just before the first contact (0.64 s)
         "paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4", "controller.on_breach=continue",

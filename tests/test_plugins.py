@@ -44,12 +44,20 @@ def test_every_schema_kind_has_its_implementation_and_back() -> None:
 
 
 def test_every_truth_effect_builds_from_the_papers_truth_block() -> None:
+    """The paper's truth block configures the drag and the disturbance; the wind is off unless
+    ``truth.wind`` is given."""
     from ppfc_mj.scenario.schema import TruthConfig
+    from ppfc_mj.world.effects import RunFacts
 
     truth = TruthConfig().model_dump()
-    assert set(effect_kinds()) == {"drag", "disturbance"}
-    for cls in effect_kinds().values():
-        assert cls.from_truth(truth, np.ones(2), np.ones((2, 3))) is not None
+    assert set(effect_kinds()) == {"drag", "disturbance", "wind"}
+    kinds = effect_kinds()
+    for name in ("drag", "disturbance"):
+        assert kinds[name].from_truth(truth, np.ones(2), np.ones((2, 3))) is not None
+    assert kinds["wind"].from_truth(truth, np.ones(2), np.ones((2, 3))) is None
+    facts = RunFacts(1e-3, 0, np.zeros((2, 3)))
+    windy = {**truth, "wind": TruthConfig(wind={}).model_dump()["wind"]}
+    assert kinds["wind"].from_run(windy, np.ones(2), np.ones((2, 3)), facts) is not None
 
 
 # --- a controller that is one class ----------------------------------------------------------
