@@ -131,8 +131,36 @@ def test_van_loan_is_exact_for_the_first_order_filter():
     tau = 4.0
     for dt in (1e-3, 0.3, 10.0):
         ad, qd = dryden.van_loan(a, b, dt)
-        assert ad[0, 0] == pytest.approx(np.exp(-dt / tau), rel=1e-12)
-        assert qd[0, 0] == pytest.approx(np.pi * tau / 2 * (1 - np.exp(-2 * dt / tau)), rel=1e-10)
+        assert ad[0, 0] == pytest.approx(np.exp(-dt / tau), rel=1e-14)
+        assert qd[0, 0] == pytest.approx(np.pi * tau / 2 * (1 - np.exp(-2 * dt / tau)), rel=1e-13)
+
+
+@pytest.mark.parametrize("component", [1, 2], ids=["v", "w"])
+def test_van_loan_is_exact_for_the_second_order_filters(component):
+    """v, w: the double lag p = -V/L has Ad = exp(p dt) [[1, 0], [dt, 1]] exactly, and the noise
+    covariance keeps the stationary covariance P stationary: P = Ad P Ad^T + Qd (to rounding,
+    1e-13: P itself comes from a Lyapunov solver). Steps 0.1 ms to
+    1 s, V 1 to 100 m/s; scipy.linalg.expm (which expm_small replaces) agrees to 1e-12 of the
+    largest entry (scipy is the less exact of the two: 1e-13 off exp(p dt), and its structural
+    zeros are 1e-15)."""
+    from scipy.linalg import expm
+
+    for v in (1.0, 10.0, 100.0):
+        a, b, _ = dryden.state_space(component, 2.0, LENGTH[component], v)
+        p = solve_continuous_lyapunov(a, -b @ b.T)
+        pole = -v / LENGTH[component]
+        for dt in (1e-4, 1e-3, 0.01, 0.1, 1.0):
+            ad, qd = dryden.van_loan(a, b, dt)
+            exact = np.exp(pole * dt) * np.array([[1.0, 0.0], [dt, 1.0]])
+            np.testing.assert_allclose(ad, exact, rtol=1e-13, atol=1e-300)
+            np.testing.assert_allclose(ad @ p @ ad.T + qd, p, rtol=0, atol=1e-13 * np.abs(p).max())
+            if v * dt / LENGTH[component] > 5.0:  # exp(33) at 100 m/s: scipy is 6e-12 off
+                continue
+            m = np.block([[-a, b @ b.T], [np.zeros((2, 2)), a.T]]) * dt
+            ref = expm(m)
+            np.testing.assert_allclose(
+                dryden.expm_small(m), ref, rtol=0, atol=1e-12 * abs(ref).max()
+            )
 
 
 @pytest.mark.parametrize(("airspeed", "dt", "steps"),

@@ -36,7 +36,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import cholesky, expm, solve_continuous_lyapunov
+from scipy.linalg import cholesky, solve_continuous_lyapunov
 from scipy.signal import lfilter
 
 __all__ = [
@@ -48,6 +48,7 @@ __all__ = [
     "low_altitude_scales",
     "psd",
     "state_space",
+    "expm_small",
     "van_loan",
     "spatial_mixing",
     "DrydenField",
@@ -127,6 +128,23 @@ def state_space(
     )
 
 
+def expm_small(m: np.ndarray) -> np.ndarray:
+    """``exp(m)`` of a small matrix: scaling and squaring of a degree-18 Taylor series (the
+    scaled matrix has norm <= 1/2: truncation error below 1e-23). Not ``scipy.linalg.expm``:
+    its BLAS calls wake OpenBLAS's threads, which then spin for about 50 ms of CPU, right
+    before the closed loop starts."""
+    norm = float(np.abs(m).sum(axis=1).max())
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.5)))) if norm > 0.5 else 0
+    x = m / 2.0**squarings
+    term = out = np.eye(len(m))
+    for k in range(1, 19):
+        term = term @ x / k
+        out = out + term
+    for _ in range(squarings):
+        out = out @ out
+    return out
+
+
 def van_loan(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact discretization of ``x' = A x + B xi`` (``xi`` unit white noise) over ``dt``:
     ``(Ad, Qd)`` with ``x_{k+1} = Ad x_k + w_k``, ``cov(w_k) = Qd``.
@@ -137,7 +155,7 @@ def van_loan(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.nd
     s = a.shape[0]
     m = np.zeros((2 * s, 2 * s))
     m[:s, :s], m[:s, s:], m[s:, s:] = -a, b @ b.T, a.T
-    g = expm(m * dt)
+    g = expm_small(m * dt)
     ad = g[s:, s:].T
     qd = ad @ g[:s, s:]
     return ad, 0.5 * (qd + qd.T)
