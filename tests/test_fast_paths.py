@@ -186,6 +186,11 @@ FEATURES = {
         "v_formation_8", "controller.kind=pid", "controller.on_breach=continue",
         "communication={delay: 0.02, loss: 0.3, rate: 100}",
     ),
+    "wind: moderate turbulence and a gust through the airspeed drag, on the realistic platform": (
+        "realistic",
+        "truth.wind={mean: [1, 0.5, 0], turbulence: {intensity: moderate}, "
+        "gusts: [{time: 0.5, duration: 1, amplitude: [0, 2, -0.5]}]}",
+    ),
     "breach, stop": ("paper_safe", "funnel.rho_inf=0.02", "funnel.decay=4"),
     "rotor faults at 1 s (weak, stopped, stuck past the limit), breach, stop": (
         "realistic",

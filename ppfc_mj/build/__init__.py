@@ -40,8 +40,9 @@ from ppfc_mj.control.laws.funnel import Funnel
 from ppfc_mj.control.topology import Topology, TopologyError
 from ppfc_mj.errors import PlatformError, ScenarioError
 from ppfc_mj.scenario import Scenario
+from ppfc_mj.scenario.schema.wind import MAX_ALTITUDE_M
 from ppfc_mj.world.comm import ChannelSpec
-from ppfc_mj.world.effects import TruthEffect, build_effects
+from ppfc_mj.world.effects import RunFacts, TruthEffect, build_effects
 from ppfc_mj.world.effects.downwash import Downwash
 from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.platform import Platform
@@ -172,6 +173,9 @@ def build(s: Scenario) -> RunSpec:
         channel = ChannelSpec.of(topo.coupling, timing.control_dt, delay_steps, every, loss)
     dw = s.truth.downwash
     downwash = None if dw is None else Downwash.of(dw.spread, platforms)
+    facts = RunFacts(ph.timestep, s.seed, np.array([d.position for d in s.drones], dtype=float))
+    _check_wind_altitude(s, facts.positions)
+    effects = build_effects(s.truth.model_dump(), mass, inertia, facts)
     return RunSpec(
         scenario=s,
         platforms=platforms,
@@ -183,10 +187,11 @@ def build(s: Scenario) -> RunSpec:
         controller_context=context,
         controller_params=params,
         reference=ref,
-        effects=build_effects(s.truth.model_dump(), mass, inertia),
+        effects=effects,
         sensors=sensor_kinds()[s.sensors.kind].from_config(s.sensors.model_dump()),
         timing=timing,
-        world_series=(("downwash",) if downwash is not None else ())
+        world_series=(("wind",) if s.truth.wind is not None else ())
+        + (("downwash",) if downwash is not None else ())
         + (("comm_age",) if s.communication is not None else ()),
         channel=channel,
         faults=_faults(s, platforms, timing),
@@ -218,6 +223,21 @@ def _faults(s: Scenario, platforms: tuple[Platform, ...], timing: Timing) -> tup
         out.append(RotorFault(f.drone, f.rotor, step, step * timing.dt, f.kind, f.thrust_factor,
                               f.value, detail))  # fmt: skip
     return tuple(sorted(out, key=lambda f: f.step))
+
+
+def _check_wind_altitude(s: Scenario, positions: np.ndarray) -> None:
+    """The turbulence's default altitude (the drones' mean initial one) within the Dryden
+    low-altitude model (an explicit ``altitude`` is checked by the schema)."""
+    wind = s.truth.wind
+    if wind is None or wind.turbulence is None or wind.turbulence.altitude is not None:
+        return
+    h = float(positions[:, 2].mean())
+    if h > MAX_ALTITUDE_M:
+        raise _err(
+            s, "truth.wind.turbulence.altitude",
+            f"the drones' mean initial altitude {h:g} m is above the {MAX_ALTITUDE_M:g} m "
+            "(1000 ft) of the low-altitude Dryden model: give altitude",
+        )  # fmt: skip
 
 
 def _controller(s: Scenario) -> type[Controller]:

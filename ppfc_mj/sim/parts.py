@@ -3,8 +3,8 @@
 :func:`make_parts` composes the scene, the plant with its truth effects, the mixer (from the
 compiled model's rotor geometry and limits) and the controller. :class:`Inputs` holds what
 depends on time only, sampled in blocks of steps: the reference, the truth effects' exogenous
-part, the sensor noise and which messages of the channel arrive. Both backends read the same
-blocks.
+part, the wind, the sensor noise and which messages of the channel arrive. Both backends read
+the same blocks.
 """
 
 from __future__ import annotations
@@ -81,6 +81,8 @@ class Inputs:
         reference: ``(block, COLUMNS)`` reference rows (``ppfc_mj.reference.COLUMNS``), one per
             physics step.
         exogenous: ``(block, m, 6)`` the truth effects' exogenous force and torque.
+        wind: ``(block, m, 3)`` the wind at the drones, m/s (``m`` = n with turbulence, else 1;
+            empty in still air).
         noise: ``(block / every_ctrl, 4, n, 3)`` sensor corruption, one per control step
             (empty without noise).
         arrivals: ``(block / every_ctrl, E)`` 1.0 where the message arriving over edge ``e``
@@ -103,12 +105,14 @@ class Inputs:
         exogenous: np.ndarray | None = None,
         noise: np.ndarray | None = None,
         arrivals: np.ndarray | None = None,
+        wind: np.ndarray | None = None,
     ) -> None:
         n, timing = spec.n_drones, spec.timing
         chunk = _control_steps_per_block(n)
         self.block = chunk * timing.every_ctrl
         self.spec, self.truth, self.rng = spec, truth, rng
         self.noisy = spec.sensors.noisy
+        self.windy = truth.windy
         shapes = self.shapes(spec, truth)
         self.reference = np.zeros(shapes["reference"]) if reference is None else reference
         self.exogenous = np.zeros(shapes["exogenous"]) if exogenous is None else exogenous
@@ -118,6 +122,7 @@ class Inputs:
         self.lossy = channel is not None and channel.lossy
         self.loss = channel.loss if self.lossy else 0.0
         self.comm_rng = np.random.default_rng([spec.scenario.seed, COMM_STREAM])
+        self.wind = np.zeros(shapes["wind"]) if wind is None else wind
         self.start = -self.block  # no block yet: the first step asks for one
 
     @staticmethod
@@ -131,6 +136,7 @@ class Inputs:
             "exogenous": (block, truth.width, 6),
             "noise": (chunk if spec.sensors.noisy else 0, 4, n, 3),
             "arrivals": (chunk if channel is not None and channel.lossy else 0, edges),
+            "wind": (block if truth.windy else 0, truth.wind_width, 3),
         }
 
     def fill(self, start: int) -> None:
@@ -138,6 +144,8 @@ class Inputs:
         t = (start + np.arange(self.block)) * self.spec.timing.dt
         self.spec.reference.table(t, out=self.reference)
         self.truth.exogenous(t, out=self.exogenous)
+        if self.windy:
+            self.truth.wind(t, out=self.wind)
         if self.noisy:
             self.spec.sensors.draw(self.rng, self.noise)
         if self.lossy:  # a message arrives with probability 1 - loss

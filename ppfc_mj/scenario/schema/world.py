@@ -16,6 +16,7 @@ from ppfc_mj.scenario.schema.types import (
     Vec3,
     per_axis,
 )
+from ppfc_mj.scenario.schema.wind import WindConfig
 from ppfc_mj.world.platform import PRESETS
 
 __all__ = [
@@ -96,6 +97,7 @@ class TruthConfig(Strict):
     force: tuple[SinusoidConfig, ...] = (SinusoidConfig(amplitude=(0.1, 0.1, 0.1)),)
     torque: tuple[SinusoidConfig, ...] = (SinusoidConfig(amplitude=(0.1, 0.1, 0.1)),)
     downwash: Downwash = None  # off (false); true or a mapping: schema.downwash
+    wind: WindConfig | None = None
 
 
 class SensorConfig(Strict):
