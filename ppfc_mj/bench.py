@@ -62,10 +62,19 @@ __all__ = [
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_STEPS = {4: 10000, 16: 5000, 64: 2000, 256: 500, 1024: 500}
-TARGETS = {"ratio_n4": 2.5, "ratio_n64": 1.5, "recording_overhead": 0.20, "paper_end_to_end_s": 3.0}
+TARGETS = {"ratio_n4": 2.5, "ratio_n64": 1.5, "recording_overhead": 0.20, "paper_end_to_end_s": 3.0,
+           "ratio_world_n4": 3.0}  # fmt: skip
 """Speed targets (upper limits): closed-loop over bare ``mj_step`` time per physics step at 4 and
 64 drones; ``write_recording()`` time over ``simulate()`` time of paper.yaml's 40 s run; seconds
-for ``ppfc-mj run scenarios/paper.yaml`` in a fresh process."""
+for ``ppfc-mj run scenarios/paper.yaml`` in a fresh process; with ``--world`` (every world
+effect on), closed loop over bare ``mj_step`` at 4 drones."""
+WORLD = {"truth": {"wind": {"mean": [2, 0, 0], "turbulence": {"intensity": "moderate"},
+                            "gusts": [{"time": 0.5, "duration": 1, "amplitude": [0, 3, 0]}]},
+                   "downwash": True},
+         "faults": [{"drone": 1, "rotor": 0, "time": 0.5, "thrust_factor": 0.8}],
+         "communication": {"delay": 0.05, "loss": 0.2, "rate": 50}}  # fmt: skip
+"""``--world``: a 2 m/s wind, moderate turbulence, a gust, downwash, a rotor at 80 % and a 50 ms,
+20 % loss, 50 Hz channel at once (``docs/scenarios.md``)."""
 EXIT_MEASURED, EXIT_MISSED = 0, 1
 
 COMMAND = "bench"
@@ -82,16 +91,16 @@ EPILOG = (
     "--check, 1 when a measured target is missed; 2 a bad --controller. --controller K times "
     "the closed loop of controller K (ppfc, another shipped kind, or module:Class) on the same "
     "runs. Targets: closed/bare <= 2.5x at 4 drones and "
-    "<= 1.5x at 64; recording <= +20 % of the closed loop on paper.yaml (40 s); paper.yaml end "
-    "to end <= 3 s."
+    "<= 1.5x at 64 (--world: <= 3x at 4); recording <= +20 % of the closed loop on paper.yaml "
+    "(40 s); paper.yaml end to end <= 3 s."
 )
 
 
-def formation_scenario(
-    n: int, route: str, steps: int, backend: str = "numba", controller: str = "ppfc"
-):
+def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
+                       controller: str = "ppfc", world: bool = False):  # fmt: skip
     """The benchmark scenario: ``n`` paper drones in a grid on the paper's helix, flown by
-    ``controller`` (``controller.kind``) on ``backend``, never stopped by a breach."""
+    ``controller`` (``controller.kind``) on ``backend``, never stopped by a breach; ``world``:
+    with every effect of :data:`WORLD`."""
     from ppfc_mj.api import parse_scenario
 
     return parse_scenario(
@@ -101,6 +110,7 @@ def formation_scenario(
             "physics": {"timestep": 0.001, "rotor_route": route},
             "formation": {"kind": "grid", "count": n, "spacing": 1.0, "topology": "nearest"},
             "controller": {"kind": controller, "backend": backend, "on_breach": "continue"},
+            **(WORLD if world else {}),
         }
     )
 
@@ -228,21 +238,24 @@ def run_benchmark(
     on_row: Callable[[dict], None] | None = None,
     controller: str = "ppfc",
     backend: str = "numba",
+    world: bool = False,
 ) -> dict:
-    """Measure; ``on_row`` sees each row as soon as it is measured (the rows take longest)."""
+    """Measure; ``on_row`` sees each row as soon as it is measured (the rows take longest);
+    ``world``: the rows with every world effect on (:data:`WORLD`)."""
     from ppfc_mj.api import load_scenario
 
     rows = []
     for n in drones:
         k = steps or DEFAULT_STEPS.get(n, max(200, 100000 // max(n, 1)))
         for route in routes:
-            s = formation_scenario(n, route, k, backend, controller)
+            s = formation_scenario(n, route, k, backend, controller, world)
             bare, closed, recorded, result = _measure(s, k, repeat)
             row = {
                 "drones": n,
                 "route": route,
                 "controller": controller,
                 "backend": backend,
+                "world": world,
                 "steps": k,
                 "bare_us": round(bare, 2),
                 "closed_us": round(closed, 2),
@@ -256,7 +269,7 @@ def run_benchmark(
             rows.append(row)
             if on_row is not None:
                 on_row(row)
-    report: dict = {"controller": controller, "backend": backend, "rows": rows}
+    report: dict = {"controller": controller, "backend": backend, "world": world, "rows": rows}
     paper = ROOT / "scenarios" / "paper.yaml"
     overrides = controller_overrides(controller, backend)
     if paper.exists() and not quick:
@@ -306,11 +319,14 @@ def _targets(report: dict) -> dict:
     rows = {(r["drones"], r["route"]): r for r in report["rows"]}
     name = report.get("controller", "ppfc")
     out = {}
-    for n, key in ((4, "ratio_n4"), (64, "ratio_n64")):
+    world = report.get("world", False)
+    sizes = ((4, "ratio_world_n4"),) if world else ((4, "ratio_n4"), (64, "ratio_n64"))
+    for n, key in sizes:
         for route in ("actuators", "wrench"):
             if (n, route) in rows:
                 what = (
-                    f"closed-loop ({name}) / bare mj_step time per step, {n} drones, {route} route"
+                    f"closed-loop ({name}{', every world effect' if world else ''}) / bare "
+                    f"mj_step time per step, {n} drones, {route} route"
                 )
                 out[f"{key}_{route}"] = _target(what, rows[(n, route)]["ratio"], TARGETS[key], "x")
     if "paper" in report and report["paper"]["recording_overhead"] is not None:
@@ -422,6 +438,10 @@ def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) 
         help="controller.backend of every run (default numba, the compiled step)",
     )  # fmt: skip
     p.add_argument(
+        "--world", action="store_true",
+        help="every row with every world effect on (wind, downwash, a fault, a lossy channel)",
+    )  # fmt: skip
+    p.add_argument(
         "--quick",
         action="store_true",
         help="skip the paper scenario, the end-to-end run and the compile time",
@@ -439,14 +459,16 @@ def run_from_args(args: argparse.Namespace) -> int:
 
     def show(row: dict) -> None:
         if not printed:
-            print(f"closed loop: controller {args.controller}, backend {args.backend}", flush=True)
+            world = ", every world effect (--world)" if args.world else ""
+            print(f"closed loop: controller {args.controller}, backend {args.backend}{world}",
+                  flush=True)  # fmt: skip
             print(_HEADER, flush=True)
         printed.append(row)
         print(_format_row(row), flush=True)
 
     report = run_benchmark(
         args.drones, args.routes, args.steps, quick=args.quick, repeat=args.repeat, on_row=show,
-        controller=args.controller, backend=args.backend,
+        controller=args.controller, backend=args.backend, world=args.world,
     )  # fmt: skip
     print_report(report, rows=False)
     if args.json is not None:

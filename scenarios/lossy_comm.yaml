@@ -52,8 +52,9 @@ logging: {rate: 100}
 expect:                       # measured: the start-up transient touches
   safe: false
   because: >-
-    the leader and follower 1 close to 0.251 m in the start-up transient (t = 0.55 s) and their
-    tilted hulls touch (t = 0.53 s); the same distributed flight over a perfect channel closes to 0.253 m
-    without contact, the paper's H^-1 coupling to 0.256 m. After the transient the delayed,
-    lossy messages (up to 0.16 s old) change the steady error by less than 0.1 mm
+    the leader and follower 1 close to 0.251 m in the start-up transient (t = 0.55 s) and
+    their tilted hulls touch (t = 0.53 s); the same distributed flight over a perfect channel
+    closes to 0.253 m without contact, the paper's H^-1 coupling to 0.256 m. After the
+    transient the delayed, lossy messages (up to 0.16 s old) change the steady error by less
+    than 0.1 mm
   min_distance_m: {min: 0.25}
