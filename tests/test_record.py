@@ -475,3 +475,25 @@ def test_a_baseline_is_recorded_with_its_own_telemetry_and_no_empty_views(kind, 
     origins = {d["origin"] for d in _views(_blueprint(path)).values()}
     assert "/telemetry/" + own + "/drone0" in origins
     assert not any(o.startswith(("/observer", "/network", "/transformed_error")) for o in origins)
+
+
+def test_the_world_truth_is_recorded_with_a_tab_each(tmp_path):
+    """Wind, downwash and message age (the world series a run logs) under
+    ``/truth/<name>/drone{i}``, each with a tab; the logged wind is the run's."""
+    scenario = ppfc_mj.load_scenario(
+        SCENARIOS / "windy.yaml",
+        ["duration=0.3", "truth.downwash=true", "communication={delay: 0.01, rate: 100}"],
+    )
+    result = ppfc_mj.simulate(scenario, progress=False)
+    assert result.spec.world_series == ("wind", "downwash", "comm_age")
+    path = write_recording(result, tmp_path / "recording.rrd")
+    store = RrdReader(path).store()
+    entities = {c.entity_path for c in store.stream().to_chunks()}
+    for name in result.spec.world_series:
+        assert f"/truth/{name}/drone0" in entities and f"/telemetry/{name}/drone0" not in entities
+    origins = {d["origin"] for d in _views(_blueprint(path)).values()}
+    assert {"/truth/wind/drone0", "/truth/downwash/drone0", "/truth/comm_age/drone0"} <= origins
+    t, values = _column(store, "/truth/wind/drone1", "Scalars:scalars")
+    assert len(t) == result.t.size
+    logged = np.array([v for v in values], dtype=float).reshape(len(t), -1)
+    assert np.allclose(logged[:, :3], result.series["wind"][: len(t), 1], atol=1e-12)

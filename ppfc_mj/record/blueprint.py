@@ -22,6 +22,7 @@ from ppfc_mj.record.layout import (
     extra_series,
     pair_path,
     plan_recording,
+    world_series,
 )
 from ppfc_mj.sim.result import RunResult
 
@@ -229,6 +230,7 @@ def _details(result: RunResult, plan: RecordingPlan) -> rrb.Tabs:
     if "eps" in logged:
         tabs.append(grid("eps", "transformed_error", "eps"))
     tabs += [grid(name, f"telemetry/{name}", name) for name in extra_series(result)]
+    tabs += [grid(name, f"truth/{name}", f"{name} (truth)") for name in world_series(result)]
     return rrb.Tabs(*tabs, active_tab=0)
 
 

@@ -39,7 +39,7 @@ import numpy as np
 
 from ppfc_mj.control.base import REQUIRED_TELEMETRY  # every controller logs these
 from ppfc_mj.sim.neighbours import ALL_PAIRS_MAX_DRONES, WATCHED_PER_DRONE
-from ppfc_mj.sim.result import PLANT_SERIES, RunResult
+from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES, RunResult
 
 __all__ = [
     "TIMELINE",
@@ -73,9 +73,16 @@ SHOWN_SERIES = ("eps", "d_hat_position", "d_hat_attitude", "network_position", "
 
 def extra_series(result: RunResult) -> list[str]:
     """A controller's own telemetry (a PID's ``integral``, an SMC's ``sliding``...), logged under
-    ``/telemetry/<name>/drone{i}``: every series that is neither the plant's nor the above."""
-    known = {*PLANT_SERIES, *REQUIRED_TELEMETRY, *SHOWN_SERIES}
+    ``/telemetry/<name>/drone{i}``: every series that is neither the plant's, the world's nor the
+    above."""
+    known = {*PLANT_SERIES, *WORLD_SERIES, *REQUIRED_TELEMETRY, *SHOWN_SERIES}
     return [name for name in result.series if name not in known]
+
+
+def world_series(result: RunResult) -> list[str]:
+    """The world's truth the run logged (wind, downwash, message age: ``WORLD_SERIES``), under
+    ``/truth/<name>/drone{i}``."""
+    return [name for name in WORLD_SERIES if name in result.series]
 
 
 def drone_path(i: int) -> str:

@@ -15,6 +15,7 @@ from ppfc_mj.record.layout import (
     extra_series,
     pair_name,
     pair_path,
+    world_series,
 )
 from ppfc_mj.record.style import (
     AXES,
@@ -160,6 +161,7 @@ def log_drone_series(sets: Sets, result: RunResult, drones: range) -> None:
         if f"network_{p}" in logged
     }
     extra = {name: _drone_major(logged[name][:, sl]) for name in extra_series(result)}
+    truth = {name: _drone_major(logged[name][:, sl]) for name in world_series(result)}
     euler = np.concatenate([result.euler_desired[:, sl], result.euler[:, sl]], axis=-1)
     attitude = _drone_major(np.degrees(euler))
     rotors = _drone_major(
@@ -178,6 +180,9 @@ def log_drone_series(sets: Sets, result: RunResult, drones: range) -> None:
             _series(sets, f"/network/drone{i}/{p}", _NETWORK_STYLES[p], values[a])
         for name, values in extra.items():
             _series(sets, f"/telemetry/{name}/drone{i}", _extra_style(name, values.shape[-1]),
+                    values[a])  # fmt: skip
+        for name, values in truth.items():
+            _series(sets, f"/truth/{name}/drone{i}", _extra_style(name, values.shape[-1]),
                     values[a])  # fmt: skip
         _series(sets, f"/attitude/drone{i}", _ATTITUDE_STYLE, attitude[a])
         base = f"/rotors/drone{i}"

@@ -21,6 +21,7 @@ static. Entity tree::
     /rotors/drone{i}, .../limits/{min,max}   rotor thrusts beside commands, and the limits
     /u1/drone{i}                        collective thrust U1
     /telemetry/<name>/drone{i}          a controller's own telemetry (PID integral, SMC sliding...)
+    /truth/<name>/drone{i}              the world's truth: wind, downwash, message age (if any)
     /run/status, /run/summary, /run/scenario, /run/events    text
 
 Pairs: up to 16 drones every pair has its ``/distance/drone{i}-drone{j}``. In larger formations
