@@ -220,6 +220,17 @@ def _caveats(spec: RunSpec) -> tuple[str, ...]:
             "on_breach: continue: after a breach the errors are outside their funnels and the "
             "bounds say nothing from then on"
         )
+    if s.communication is not None:
+        out.append(
+            "the drones hear their neighbours over a delayed, lossy channel (communication): "
+            "the funnel holds on the formation error each drone computes from the messages it "
+            "holds, the true one may differ by what the messages miss"
+        )
+    if spec.faults:
+        out.append(
+            f"{len(spec.faults)} rotor fault(s) (faults): the controller is not told, and its "
+            "allocation may no longer produce the wrench it asks for"
+        )
     mismatch = model_mismatch(spec)
     if mismatch:
         out.append(
