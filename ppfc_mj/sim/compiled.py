@@ -91,6 +91,7 @@ class CompiledBackend:
                 Field.ROTOR_FACTOR: n4,
                 Field.ROTOR_STUCK: n4,
                 Field.FORCE_NEXT: n4,
+                Field.MEASURED: n4,
                 Field.DOWNWASH_PAR: (n if spec.downwash is not None else 0, 3),  # none: off
             }
         )

@@ -10,8 +10,11 @@ rotor commands (a stuck rotor's held), the measured rotor thrusts and the contro
 the truth effects (with the wind's airspeed drag, and the downwash of the drones above, where the
 run has them), the logged row and the wrench route's rotor wrench (times each rotor's factor:
 weak rotors). Python keeps ``mj_step``, contacts, faults and events. This module holds only the
-buffer layout and that
-order: every formula is a law.
+buffer layout and that order: every formula is a law, and the world's loops over the drones are
+the world's compiled parts, each beside its numpy twin (the state read-out,
+:func:`ppfc_mj.world.state.read_state`; the truth effects, :mod:`ppfc_mj.world.effects`; the
+rotors and the motor telemetry, :mod:`ppfc_mj.world.rotors`; the channel): the wrappers here
+only make their views of the buffers.
 
 The kernel is made per controller kind by :func:`kernel_for` (a closure over the controller's
 compiled ``compute`` and ``commit`` and the law version, see :mod:`ppfc_mj.jitkit`), compiled
@@ -41,22 +44,22 @@ from ppfc_mj.jitkit import (
 )
 from ppfc_mj.reference import COLUMNS
 from ppfc_mj.reference.heading import formation_slot
-from ppfc_mj.rotation import (
-    body_to_euler_rates,
-    euler_to_rotation,
-    quat_to_rotation,
-    rotate,
-    rotation_to_euler,
-)
+from ppfc_mj.rotation import body_to_euler_rates, euler_to_rotation
 from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_grid
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES
 from ppfc_mj.world.comm import exchange
-from ppfc_mj.world.effects.base import truth_wrench
-from ppfc_mj.world.effects.downwash import downwash_force, wake_thrust
-from ppfc_mj.world.effects.wind import airspeed_drag
-from ppfc_mj.world.rotors import clamp, lagged_force, rotor_output, rotor_sum
+from ppfc_mj.world.effects.base import effect_wrenches, truth_to_xfrc
+from ppfc_mj.world.effects.downwash import add_downwash
+from ppfc_mj.world.effects.wind import add_airspeed_drag
+from ppfc_mj.world.rotors import (
+    add_rotor_wrench,
+    advance_rotors,
+    measured_thrusts,
+    rotor_forces_next,
+)
 from ppfc_mj.world.sensors import corrupt
+from ppfc_mj.world.state import read_state
 
 __all__ = ["kernel_for", "Field", "IntField", "ROW", "BLOCK_START", "N_PAR", "N_FPAR"]
 
@@ -67,7 +70,8 @@ Field = IntEnum(  # float fields
     "THRUSTS APPLIED INV ALLOC THRUST_MIN THRUST_MAX MASS INERTIA FORCE_WORLD TORQUE_BODY "
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
     "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE COMM_RECEIVED COMM_SENT COMM_HELD COMM_WEIGHT "
-    "COMM_ARRIVALS COMM_NO_ACCEL ROTOR_FACTOR ROTOR_STUCK FORCE_NEXT DOWNWASH_PAR WIND_IN AIR_DRAG",
+    "COMM_ARRIVALS COMM_NO_ACCEL ROTOR_FACTOR ROTOR_STUCK FORCE_NEXT DOWNWASH_PAR WIND_IN AIR_DRAG "
+    "MEASURED",
     start=0,
 )
 IntField = IntEnum(  # int fields
@@ -105,28 +109,11 @@ _QPOS, _QVEL, _CTRL, _ACT, _FORCE, _XFRC, _WARN = range(7)
 
 @njit
 def _read_state(qpos, qvel, f, ix):
-    """Position, quaternion, R, ZYX angles and Euler rates of every drone from qpos/qvel."""
-    pos, vel, quat = (
-        fv2(f, ix, Field.POSITION, 3),
-        fv2(f, ix, Field.VELOCITY, 3),
-        fv2(f, ix, Field.QUAT, 4),
-    )
-    rot, euler = fv3(f, ix, Field.ROTATION, 3, 3), fv2(f, ix, Field.EULER, 3)
-    rate, body = fv2(f, ix, Field.EULER_RATE, 3), fv2(f, ix, Field.BODY_RATE, 3)
-    for i in range(pos.shape[0]):
-        for c in range(3):
-            pos[i, c], vel[i, c], body[i, c] = qpos[7 * i + c], qvel[6 * i + c], qvel[6 * i + 3 + c]
-        for c in range(4):
-            quat[i, c] = qpos[7 * i + 3 + c]
-        r = rot[i]
-        (r[0, 0], r[0, 1], r[0, 2], r[1, 0], r[1, 1], r[1, 2], r[2, 0], r[2, 1],
-         r[2, 2]) = quat_to_rotation(quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3])  # fmt: skip
-        euler[i, 0], euler[i, 1], euler[i, 2] = rotation_to_euler(
-            r[0, 0], r[1, 0], r[2, 0], r[2, 1], r[2, 2]
-        )
-        rate[i, 0], rate[i, 1], rate[i, 2] = body_to_euler_rates(
-            euler[i, 0], euler[i, 1], body[i, 0], body[i, 1], body[i, 2]
-        )
+    """Plant.read: the true state of every drone from qpos/qvel."""
+    read_state(qpos, qvel, fv2(f, ix, Field.POSITION, 3), fv2(f, ix, Field.VELOCITY, 3),
+               fv2(f, ix, Field.QUAT, 4), fv3(f, ix, Field.ROTATION, 3, 3),
+               fv2(f, ix, Field.EULER, 3), fv2(f, ix, Field.EULER_RATE, 3),
+               fv2(f, ix, Field.BODY_RATE, 3))  # fmt: skip
 
 
 @njit
@@ -265,79 +252,33 @@ def _mix_and_command(f, ix, ctrl):
 @njit
 def _applied_wrench(f, ix, ctrl, act):
     """Plant.measured_thrusts -> Mixer.thrusts_to_wrench: the wrench the rotors produce."""
-    applied, alloc = fv2(f, ix, Field.APPLIED, 4), fv3(f, ix, Field.ALLOC, 4, 4)
-    factor = fv2(f, ix, Field.ROTOR_FACTOR, 4)
-    lo, hi, act_adr = (
-        fv1(f, ix, Field.THRUST_MIN),
-        fv1(f, ix, Field.THRUST_MAX),
-        iv2(ix, IntField.ACT_ADR, 4),
-    )
-    m = fv1(f, ix, Field.SCRATCH)
+    applied, alloc, m = (fv2(f, ix, Field.APPLIED, 4), fv3(f, ix, Field.ALLOC, 4, 4),
+                         fv2(f, ix, Field.MEASURED, 4))  # fmt: skip
+    measured_thrusts(ctrl, act, iv2(ix, IntField.ACT_ADR, 4), fv1(f, ix, Field.THRUST_MIN),
+                     fv1(f, ix, Field.THRUST_MAX), fv2(f, ix, Field.ROTOR_FACTOR, 4),
+                     m)  # fmt: skip
     for i in range(applied.shape[0]):
-        for r in range(4):
-            a = act_adr[i, r]
-            state = act[a] if a >= 0 else clamp(ctrl[4 * i + r], lo[i], hi[i])
-            m[r] = rotor_output(factor[i, r], state)  # what a weak rotor really gives
         applied[i, 0], applied[i, 1], applied[i, 2], applied[i, 3] = body_wrench(
-            m[0], m[1], m[2], m[3], alloc[i]
+            m[i, 0], m[i, 1], m[i, 2], m[i, 3], alloc[i]
         )
 
 
 @njit
-def _truth(f, ix, b, per_drone, wind_rows):
+def _truth(f, ix, b, per_drone, wind_rows, rotor_force):
     """Plant.apply_truth: effect forces (and airspeed drag, wind_rows > 0) and body torques;
-    the torques in the world frame; the wind at each drone."""
-    exo, rot = fv3(f, ix, Field.EXO, per_drone, 6), fv3(f, ix, Field.ROTATION, 3, 3)
-    vel, rate = fv2(f, ix, Field.VELOCITY, 3), fv2(f, ix, Field.EULER_RATE, 3)
-    cf, ct = fv2(f, ix, Field.DAMP_F, 3), fv2(f, ix, Field.DAMP_T, 3)
-    fw, tb = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_BODY, 3)
-    tw = fv2(f, ix, Field.TORQUE_WORLD, 3)
-    m = exo.shape[1]
-    for i in range(vel.shape[0]):
-        e = i if m > 1 else 0
-        for c in range(3):
-            fw[i, c] = truth_wrench(cf[i, c], vel[i, c], exo[b, e, c])
-            tb[i, c] = truth_wrench(ct[i, c], rate[i, c], exo[b, e, 3 + c])
-        tw[i, 0], tw[i, 1], tw[i, 2] = rotate(rot[i], tb[i, 0], tb[i, 1], tb[i, 2])
+    the torques in the world frame; the wind at each drone; the downwash of the drones above
+    (with it: rows in DOWNWASH_PAR), from the rotor forces of the last step."""
+    vel, fw = fv2(f, ix, Field.VELOCITY, 3), fv2(f, ix, Field.FORCE_WORLD, 3)
+    effect_wrenches(fv3(f, ix, Field.EXO, per_drone, 6)[b], fv2(f, ix, Field.DAMP_F, 3),
+                    fv2(f, ix, Field.DAMP_T, 3), vel, fv2(f, ix, Field.EULER_RATE, 3),
+                    fv3(f, ix, Field.ROTATION, 3, 3), fw, fv2(f, ix, Field.TORQUE_BODY, 3),
+                    fv2(f, ix, Field.TORQUE_WORLD, 3))  # fmt: skip
     if wind_rows > 0:
-        table, wind = fv3(f, ix, Field.WIND_IN, wind_rows, 3), fv2(f, ix, Field.WIND, 3)
-        k = fv2(f, ix, Field.AIR_DRAG, 2)
-        for i in range(vel.shape[0]):
-            wind[i, :] = table[b, i if wind_rows > 1 else 0]
-            drag = airspeed_drag(k[i, 0], k[i, 1], vel[i, 0], vel[i, 1], vel[i, 2],
-                                 wind[i, 0], wind[i, 1], wind[i, 2])  # fmt: skip
-            for c in range(3):
-                fw[i, c] = fw[i, c] + drag[c]
-
-
-@njit
-def _downwash(f, ix, rotor_force):
-    """Plant.apply_truth's downwash: every pair (O(n^2)), the rotor forces of the last step."""
-    pos, fw = fv2(f, ix, Field.POSITION, 3), fv2(f, ix, Field.FORCE_WORLD, 3)
-    par, out = fv2(f, ix, Field.DOWNWASH_PAR, 3), fv2(f, ix, Field.DOWNWASH, 1)  # reach, area,
-    for i in range(par.shape[0]):  # spread
-        push = 0.0
-        for j in range(par.shape[0]):
-            if pos[j, 2] <= pos[i, 2]:  # not above: the law's 0, without its work
-                continue
-            q = 4 * j
-            thrust = wake_thrust(rotor_force[q], rotor_force[q + 1], rotor_force[q + 2],
-                                 rotor_force[q + 3])  # fmt: skip
-            dx, dy = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]
-            push += downwash_force(thrust, pos[j, 2] - pos[i, 2], dx * dx + dy * dy, par[j, 0],
-                                   par[i, 1], par[i, 2])  # fmt: skip
-        out[i, 0] = push
-        fw[i, 2] -= push
-
-
-@njit
-def _truth_to_xfrc(f, ix, xfrc):
-    """The truth wrench alone into xfrc_applied (actuator route, or no next step)."""
-    fw, tw = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3)
-    ids = iv1(ix, IntField.BODY_IDS)
-    for i in range(ids.shape[0]):
-        for c in range(3):
-            xfrc[ids[i], c], xfrc[ids[i], 3 + c] = fw[i, c], tw[i, c]
+        add_airspeed_drag(fv2(f, ix, Field.AIR_DRAG, 2), vel,
+                          fv3(f, ix, Field.WIND_IN, wind_rows, 3)[b], fv2(f, ix, Field.WIND, 3),
+                          fw)  # fmt: skip
+    add_downwash(fv2(f, ix, Field.POSITION, 3), rotor_force, fv2(f, ix, Field.DOWNWASH_PAR, 3),
+                 fv2(f, ix, Field.DOWNWASH, 1), fw)  # fmt: skip
 
 
 @njit
@@ -393,31 +334,17 @@ def _log_row(f, ix, cf, ci, b, out, rotor_force):
 
 @njit
 def _rotors(f, ix, ctrl, act, xfrc):
-    """Wrench route: the rotor forces of the coming step (exact motor filter, times each
-    rotor's factor) at the rotor sites, added to the truth wrench in xfrc_applied."""
-    nxt, uw = fv2(f, ix, Field.ROTOR_NEXT, 4), fv3(f, ix, Field.ROTOR_WRENCH, 4, 6)
-    act_adr, lim = iv2(ix, IntField.ACT_ADR, 4), iv2(ix, IntField.CTRL_LIMITED, 4)
-    lo, hi = fv2(f, ix, Field.CTRL_LO, 4), fv2(f, ix, Field.CTRL_HI, 4)
-    tau, gain = fv2(f, ix, Field.LAG_TAU, 4), fv2(f, ix, Field.LAG_GAIN, 4)
-    rot, ids = fv3(f, ix, Field.ROTATION, 3, 3), iv1(ix, IntField.BODY_IDS)
-    fw, tw = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3)
-    body, fac = fv1(f, ix, Field.SCRATCH), fv2(f, ix, Field.ROTOR_FACTOR, 4)
-    fnext = fv2(f, ix, Field.FORCE_NEXT, 4)  # the rotors' force: factor times the motor's state
-    for i in range(nxt.shape[0]):
-        for r in range(4):
-            u = ctrl[4 * i + r]
-            u = clamp(u, lo[i, r], hi[i, r]) if lim[i, r] else u
-            a = act_adr[i, r]
-            nxt[i, r] = lagged_force(u, act[a], tau[i, r], gain[i, r]) if a >= 0 else u
-            fnext[i, r] = rotor_output(fac[i, r], nxt[i, r])
-        w, g = uw[i], fnext[i]
-        for c in range(6):
-            body[c] = rotor_sum(g[0], g[1], g[2], g[3], w[0, c], w[1, c], w[2, c], w[3, c])
-        force = rotate(rot[i], body[0], body[1], body[2])
-        torque = rotate(rot[i], body[3], body[4], body[5])
-        for c in range(3):
-            xfrc[ids[i], c] = fw[i, c] + force[c]
-            xfrc[ids[i], 3 + c] = tw[i, c] + torque[c]
+    """Plant.apply_rotors (wrench route): the rotor forces of the coming step (exact motor
+    filter, times each rotor's factor) at the rotor sites, added to the truth wrench."""
+    nxt, force = fv2(f, ix, Field.ROTOR_NEXT, 4), fv2(f, ix, Field.FORCE_NEXT, 4)
+    rotor_forces_next(ctrl, act, iv2(ix, IntField.ACT_ADR, 4), iv2(ix, IntField.CTRL_LIMITED, 4),
+                      fv2(f, ix, Field.CTRL_LO, 4), fv2(f, ix, Field.CTRL_HI, 4),
+                      fv2(f, ix, Field.LAG_TAU, 4), fv2(f, ix, Field.LAG_GAIN, 4),
+                      fv2(f, ix, Field.ROTOR_FACTOR, 4), nxt, force)  # fmt: skip
+    add_rotor_wrench(force, fv3(f, ix, Field.ROTOR_WRENCH, 4, 6),
+                     fv3(f, ix, Field.ROTATION, 3, 3), iv1(ix, IntField.BODY_IDS),
+                     fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_WORLD, 3),
+                     fv1(f, ix, Field.SCRATCH), xfrc)  # fmt: skip
 
 
 def _make(compute, commit, breach_field: int, coupled_field: int):
@@ -436,14 +363,9 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
             act, rotor_force = ext_f64(ext, _ACT), ext_f64(ext, _FORCE)
             xfrc, warnings = ext_f64(ext, _XFRC).reshape((-1, 6)), ext_i32(ext, _WARN)
             n, t, wrench_route = qp[_N], k * par[_DT], qp[_WRENCH] != 0
-            nxt, act_adr = fv2(f, ix, Field.ROTOR_NEXT, 4), iv2(ix, IntField.ACT_ADR, 4)
             if k > 0 and wrench_route:  # the rotors' state after the mj_step of step k - 1
-                force = fv2(f, ix, Field.FORCE_NEXT, 4)
-                for i in range(n):
-                    for r in range(4):
-                        if act_adr[i, r] >= 0:
-                            act[act_adr[i, r]] = nxt[i, r]
-                        rotor_force[4 * i + r] = force[i, r]
+                advance_rotors(fv2(f, ix, Field.ROTOR_NEXT, 4), fv2(f, ix, Field.FORCE_NEXT, 4),
+                               iv2(ix, IntField.ACT_ADR, 4), act, rotor_force)  # fmt: skip
             _read_state(qpos, qvel, f, ix)
             row, log_now = qp[_ROW], k % qp[_EVERY_LOG] == 0
             t_seen = 0.0 if k == 0 else (k - 1) * par[_DT] + par[_DT]
@@ -487,13 +409,13 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
                 for i in range(n):
                     for c in range(3):
                         seen[i, c] |= breach[i, c]
-            _truth(f, ix, b, qp[_PER_DRONE], qp[_WIND])
-            _downwash(f, ix, rotor_force)  # nothing without it (no rows in DOWNWASH_PAR)
+            _truth(f, ix, b, qp[_PER_DRONE], qp[_WIND], rotor_force)
             if log_now:
                 _log_row(f, ix, cf, ci, b, log[row], rotor_force)
                 qp[_ROW] = row + 1
             if not wrench_route or k == qp[_STEPS] or code & Code.STOP:
-                _truth_to_xfrc(f, ix, xfrc)
+                truth_to_xfrc(iv1(ix, IntField.BODY_IDS), fv2(f, ix, Field.FORCE_WORLD, 3),
+                              fv2(f, ix, Field.TORQUE_WORLD, 3), xfrc)  # fmt: skip
             else:
                 _rotors(f, ix, ctrl, act, xfrc)
             return code

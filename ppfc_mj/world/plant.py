@@ -24,7 +24,14 @@ of the drones above it (:mod:`ppfc_mj.world.effects.downwash`). Rotor faults
 (:mod:`ppfc_mj.world.faults`) enter through :meth:`Plant.apply_fault`.
 
 Every formula is a law (:mod:`ppfc_mj.rotation`, :mod:`ppfc_mj.world.rotors`,
-:func:`~ppfc_mj.world.effects.base.truth_wrench`) that the compiled step calls too.
+:func:`~ppfc_mj.world.effects.base.truth_wrench`) that the compiled step calls too, and every
+method's loop over the drones for the compiled step is written beside the numpy code it mirrors:
+:meth:`Plant.read` in :func:`~ppfc_mj.world.state.read_state`, :meth:`Plant.apply_truth` in
+:func:`~ppfc_mj.world.effects.base.effect_wrenches`,
+:func:`~ppfc_mj.world.effects.wind.add_airspeed_drag`,
+:func:`~ppfc_mj.world.effects.downwash.add_downwash` and
+:func:`~ppfc_mj.world.effects.base.truth_to_xfrc`, the rotors' methods in
+:mod:`ppfc_mj.world.rotors`.
 """
 
 from __future__ import annotations

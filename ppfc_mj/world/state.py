@@ -1,4 +1,6 @@
-"""Drone states: the initial state of a scenario and the state the plant reads each step."""
+"""Drone states: the initial state of a scenario and the state the plant reads each step
+(:meth:`Plant.read <ppfc_mj.world.plant.Plant.read>`; :func:`read_state`, its loop for the
+compiled kernel)."""
 
 from __future__ import annotations
 
@@ -9,8 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppfc_mj.errors import ScenarioError
+from ppfc_mj.lawkit import compiled_part
+from ppfc_mj.rotation import body_to_euler_rates, quat_to_rotation, rotation_to_euler
 
-__all__ = ["InitialState", "DroneState"]
+__all__ = ["InitialState", "DroneState", "read_state"]
 
 
 def _vec3(name: str, value: Sequence[float]) -> tuple[float, float, float]:
@@ -81,4 +85,26 @@ class DroneState:
             euler=np.zeros((n, 3)),
             euler_rate=np.zeros((n, 3)),
             body_rate=np.zeros((n, 3)),
+        )
+
+
+@compiled_part
+def read_state(qpos, qvel, pos, vel, quat, rot, euler, rate, body):
+    """:meth:`Plant.read <ppfc_mj.world.plant.Plant.read>` for the kernel: :class:`DroneState`'s
+    arrays (``position``, ``velocity``, ``quat_wxyz``, ``rotation``, ``euler``, ``euler_rate``,
+    ``body_rate``, in that order) from the drones' free joints in ``qpos`` (7 per drone) and
+    ``qvel`` (6 per drone)."""
+    for i in range(pos.shape[0]):
+        for c in range(3):
+            pos[i, c], vel[i, c], body[i, c] = qpos[7 * i + c], qvel[6 * i + c], qvel[6 * i + 3 + c]
+        for c in range(4):
+            quat[i, c] = qpos[7 * i + 3 + c]
+        r = rot[i]
+        (r[0, 0], r[0, 1], r[0, 2], r[1, 0], r[1, 1], r[1, 2], r[2, 0], r[2, 1],
+         r[2, 2]) = quat_to_rotation(quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3])  # fmt: skip
+        euler[i, 0], euler[i, 1], euler[i, 2] = rotation_to_euler(
+            r[0, 0], r[1, 0], r[2, 0], r[2, 1], r[2, 2]
+        )
+        rate[i, 0], rate[i, 1], rate[i, 2] = body_to_euler_rates(
+            euler[i, 0], euler[i, 1], body[i, 0], body[i, 1], body[i, 2]
         )

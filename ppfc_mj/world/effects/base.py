@@ -14,6 +14,10 @@ An effect may also blow a wind (:meth:`TruthEffect.wind`, a time-only table ``(T
 world frame) and give the drag of the airspeed ``v_a = X_dot - wind``
 (:meth:`TruthEffect.airspeed_drag`): the force ``-(k_lin + k_quad |v_a|) v_a`` is added to
 ``force_world`` (:func:`~ppfc_mj.world.effects.wind.airspeed_drag`). At most one effect does.
+
+:func:`effect_wrenches` is the compiled kernel's loop of ``Plant.apply_truth`` over the drones
+(the wind's drag: :func:`~ppfc_mj.world.effects.wind.add_airspeed_drag`; the downwash:
+:func:`~ppfc_mj.world.effects.downwash.add_downwash`).
 """
 
 from __future__ import annotations
@@ -24,16 +28,55 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppfc_mj.lawkit import law
+from ppfc_mj.lawkit import compiled_part, law
 from ppfc_mj.registry import Registry
+from ppfc_mj.rotation import rotate
 
-__all__ = ["TruthEffect", "Truth", "RunFacts", "truth_effect", "effect_kinds", "truth_wrench"]
+__all__ = [
+    "TruthEffect",
+    "Truth",
+    "RunFacts",
+    "truth_effect",
+    "effect_kinds",
+    "truth_wrench",
+    "effect_wrenches",
+    "truth_to_xfrc",
+]
 
 
 @law
 def truth_wrench(coefficient, rate, exogenous):
     """One component of an effect wrench: ``c * rate + exogenous``."""
     return coefficient * rate + exogenous
+
+
+@compiled_part
+def effect_wrenches(exo, damp_f, damp_t, vel, rate, rot, force_world, torque_body, torque_world):
+    """``Plant.apply_truth`` for the kernel, without the wind and the downwash: ``force_world =
+    c_f X_dot + f_exo``, ``torque_body = c_t Xi_dot + t_exo`` and ``torque_world = R @
+    torque_body``, ``(n, 3)`` each; ``exo`` ``(m, 6)`` the exogenous row of this step (``m``: 1
+    or ``n``), ``damp_f``, ``damp_t`` the coefficients, ``vel``, ``rate`` the true velocity and
+    Euler rates, ``rot`` ``(n, 3, 3)`` the true attitude."""
+    m = exo.shape[0]
+    for i in range(vel.shape[0]):
+        e = i if m > 1 else 0
+        for c in range(3):
+            force_world[i, c] = truth_wrench(damp_f[i, c], vel[i, c], exo[e, c])
+            torque_body[i, c] = truth_wrench(damp_t[i, c], rate[i, c], exo[e, 3 + c])
+        tb = torque_body[i]
+        torque_world[i, 0], torque_world[i, 1], torque_world[i, 2] = rotate(
+            rot[i], tb[0], tb[1], tb[2]
+        )
+
+
+@compiled_part
+def truth_to_xfrc(ids, force_world, torque_world, xfrc):
+    """The end of ``Plant.apply_truth`` for the kernel: the truth wrench alone into the rows
+    ``ids`` of ``xfrc`` (``xfrc_applied``; the wrench route adds the rotors' instead,
+    :func:`~ppfc_mj.world.rotors.add_rotor_wrench`)."""
+    for i in range(ids.shape[0]):
+        for c in range(3):
+            xfrc[ids[i], c], xfrc[ids[i], 3 + c] = force_world[i, c], torque_world[i, c]
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,9 @@ downward world-frame force (its share capped at the whole wake)::
 with ``d_ij`` the horizontal distance and ``T_j`` the total rotor force drone ``j`` applied in
 the last physics step (``Scene.rotor_force``, the same array on both backends; a negative total
 of ideal bidirectional rotors drives no downward wake and counts as 0). The pair term is the law
-:func:`downwash_force`; the numpy plant evaluates it on ``(n, n)`` arrays, the kernel in a double
-loop over the pairs with the upper drone above: O(n^2) per physics step. Measured on the compiled
+:func:`downwash_force`; the numpy plant evaluates it on ``(n, n)`` arrays (:meth:`Downwash.force`),
+the kernel in a double loop over the pairs with the upper drone above (:func:`add_downwash`):
+O(n^2) per physics step. Measured on the compiled
 backend (``benchmarks/bench_rotor_effects.py``, 2-core machine): under 1 us a step at 4 drones
 (of 11-13 us: within the noise), 30 us at 64 level drones (``grid_64``, of 140 us), 280 us at
 256 (of 730 us): fine for the formations stacked in height that need it, a cost in large flat
@@ -37,10 +38,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppfc_mj.lawkit import law, where
+from ppfc_mj.lawkit import compiled_part, law, where
 from ppfc_mj.world.platform import Platform
 
-__all__ = ["Downwash", "downwash_force", "wake_thrust"]
+__all__ = ["Downwash", "downwash_force", "wake_thrust", "add_downwash"]
 
 
 @law
@@ -59,6 +60,28 @@ def downwash_force(thrust, dz, d2, reach, area, spread):
     b2 = b * b
     share = np.minimum(1.0, 2.0 * area / (np.pi * b2)) * np.exp(-2.0 * d2 / b2)
     return where(dz > 0.0, thrust * share, 0.0)
+
+
+@compiled_part
+def add_downwash(pos, rotor_force, par, push, force_world):
+    """:meth:`Downwash.force` and its use in ``Plant.apply_truth`` for the kernel: ``push``
+    ``(n, 1)`` the downward force on each drone, N, taken off ``force_world[:, 2]``. Every pair
+    (O(n^2)) with the upper drone above; ``pos`` ``(n, 3)``, ``rotor_force`` ``(4 n,)`` the rotor
+    forces of the last step (drone-major), ``par`` ``(n, 3)`` each drone's ``[reach, area,
+    spread]`` (no rows: no downwash)."""
+    for i in range(par.shape[0]):
+        total = 0.0
+        for j in range(par.shape[0]):
+            if pos[j, 2] <= pos[i, 2]:  # not above: the law's 0, without its work
+                continue
+            q = 4 * j
+            thrust = wake_thrust(rotor_force[q], rotor_force[q + 1], rotor_force[q + 2],
+                                 rotor_force[q + 3])  # fmt: skip
+            dx, dy = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1]
+            total += downwash_force(thrust, pos[j, 2] - pos[i, 2], dx * dx + dy * dy, par[j, 0],
+                                    par[i, 1], par[i, 2])  # fmt: skip
+        push[i, 0] = total
+        force_world[i, 2] -= total
 
 
 @dataclass(frozen=True)

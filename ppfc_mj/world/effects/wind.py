@@ -22,6 +22,8 @@ It depends on time only and is sampled in blocks like the other time-only inputs
 and *replaces* the still-air linear drag ``-m truth.linear_drag X_dot`` (the angular drag
 stays): with ``truth.wind`` given, :class:`~ppfc_mj.world.effects.drag.LinearDrag` applies no
 force.
+
+:func:`add_airspeed_drag` is the kernel's loop of the wind's part of ``Plant.apply_truth``.
 """
 
 from __future__ import annotations
@@ -30,11 +32,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ppfc_mj.lawkit import law
+from ppfc_mj.lawkit import compiled_part, law
 from ppfc_mj.world.dryden import FT, H_MAX_FT, DrydenField, low_altitude_scales
 from ppfc_mj.world.effects.base import RunFacts, TruthEffect, truth_effect
 
-__all__ = ["Wind", "airspeed_drag", "gust_profile", "WIND_STREAM"]
+__all__ = ["Wind", "airspeed_drag", "add_airspeed_drag", "gust_profile", "WIND_STREAM"]
 
 WIND_STREAM = 0x57494E44
 """Second word of the turbulence generator's seed, ``default_rng([seed, WIND_STREAM])``: its own
@@ -48,6 +50,20 @@ def airspeed_drag(k_lin, k_quad, vx, vy, vz, wx, wy, wz):
     ax, ay, az = vx - wx, vy - wy, vz - wz
     k = -(k_lin + k_quad * np.sqrt(ax * ax + ay * ay + az * az))
     return k * ax, k * ay, k * az
+
+
+@compiled_part
+def add_airspeed_drag(k, vel, wind_row, wind, force_world):
+    """The wind's part of ``Plant.apply_truth`` for the kernel: ``wind`` ``(n, 3)`` the wind at
+    each drone from this step's row ``wind_row`` (``(m, 3)``, ``m``: 1 or ``n``), and the drag of
+    the airspeed ``vel - wind`` (``k`` ``(n, 2)`` each drone's ``[k_lin, k_quad]``) added to
+    ``force_world``."""
+    for i in range(vel.shape[0]):
+        wind[i, :] = wind_row[i if wind_row.shape[0] > 1 else 0]
+        drag = airspeed_drag(k[i, 0], k[i, 1], vel[i, 0], vel[i, 1], vel[i, 2],
+                             wind[i, 0], wind[i, 1], wind[i, 2])  # fmt: skip
+        for c in range(3):
+            force_world[i, c] = force_world[i, c] + drag[c]
 
 
 def gust_profile(t: np.ndarray, time: float, duration: float) -> np.ndarray:
