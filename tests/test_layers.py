@@ -47,7 +47,10 @@ LAYERS: list[tuple[str, ...]] = [
 ]
 BASE = set(LAYERS[0])  # the base modules may use one another (no circles, checked below)
 MAX_LINES = 500
-MAX_COMPILED_LINES = 350  # compiled-step code outside the law modules of ppfc_mj/control
+MAX_COMPILED_LINES = 350  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
+# Exempt from it: the law rooms, whose compiled parts are laws written beside their numpy twins
+# (ppfc_mj/control: the controllers' compiled steps; ppfc_mj/world: the effects' and the plant's).
+LAW_ROOMS = ("ppfc_mj.control", "ppfc_mj.world")
 
 
 def _modules() -> dict[str, Path]:
@@ -192,12 +195,19 @@ def _compiled_lines(path: Path) -> int:
 
 
 def test_compiled_step_code_outside_the_laws_is_small() -> None:
+    """The compiled step outside the law rooms (:data:`LAW_ROOMS`) keeps only the buffer layout
+    and the step order (issue 10): the kernel and the rest of ``ppfc_mj/sim`` and
+    ``ppfc_mj.jitkit`` stay within :data:`MAX_COMPILED_LINES`. A controller's compiled step
+    (``ppfc_mj/control/<kind>/compiled.py``) and the world's compiled parts (the effects' and the
+    plant's loops in ``ppfc_mj/world``, each beside its numpy twin) are laws and do not count."""
     outside = {
-        m: _compiled_lines(p) for m, p in MODULES.items() if not m.startswith("ppfc_mj.control")
+        m: _compiled_lines(p)
+        for m, p in MODULES.items()
+        if not any(m == room or m.startswith(room + ".") for room in LAW_ROOMS)
     }
     outside = {m: n for m, n in outside.items() if n}
     total = sum(outside.values())
-    print(f"compiled-step code outside ppfc_mj/control: {total} lines {outside}")
+    print(f"compiled-step code outside {', '.join(LAW_ROOMS)}: {total} lines {outside}")
     assert total <= MAX_COMPILED_LINES, outside
 
 
