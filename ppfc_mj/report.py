@@ -54,6 +54,10 @@ def print_report(summary: dict[str, Any], scenario: Scenario, out: Path, recorde
         f"{summary['funnel_breaches']} breach(es); contacts: {summary['collisions']}"
     )
     cert = summary["a_priori_certificate"]
+    for k, f in enumerate(scenario.faults):
+        if f.time >= scenario.duration:
+            print(f"  note: faults[{k}] at t = {f.time:g} s comes after the end of the run "
+                  f"({scenario.duration:g} s): not applied")  # fmt: skip
     print(f"  safety from the funnels alone (a-priori certificate): {cert['in_words']}")
     for caveat in cert["premise"][1:]:
         print(f"    (and the guarantee is weaker here: {caveat})")

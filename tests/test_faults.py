@@ -219,6 +219,22 @@ def test_a_half_rotor_on_the_paper_scenario_from_the_command_line(tmp_path, scen
     assert summary["mse_position_m2"] > 1.5 * intact["mse_position_m2"]
 
 
+def test_a_fault_after_the_end_of_a_shortened_run_never_happens_and_the_report_says_so(tmp_path):
+    """``rotor_fault.yaml`` (a fault at 10 s) flown for 1 s: the run of the scenario without the
+    fault, and ``ppfc-mj run`` names the fault it did not apply."""
+    path = SCENARIOS / "rotor_fault.yaml"
+    short = simulate(load_scenario(path, ["duration=1"]), progress=False)
+    plain = simulate(load_scenario(path, ["duration=1", "faults=[]"]), progress=False)
+    assert short.spec.faults == () and not [e for e in short.events if e.kind == "fault"]
+    assert np.array_equal(short.position, plain.position)
+    done = subprocess.run(
+        [sys.executable, "-m", "ppfc_mj.cli", "run", str(path), "--duration", "1", "--out",
+         str(tmp_path / "out")], capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "faults[0] at t = 10 s comes after the end of the run (1 s): not applied" in done.stdout
+
+
 # --- bad input ---------------------------------------------------------------------------------
 
 
@@ -229,8 +245,6 @@ def test_a_half_rotor_on_the_paper_scenario_from_the_command_line(tmp_path, scen
          "drone 7 does not exist (drones are 0..3)"),
         ("{drone: 1, rotor: 4, time: 5, thrust_factor: 0.5}", "faults[0].rotor",
          "rotor 4 does not exist (rotors are 0..3)"),
-        ("{drone: 1, rotor: 0, time: 50, thrust_factor: 0.5}", "faults[0].time",
-         "50 s is not within the run (0 <= time < duration = 40 s)"),
         ("{drone: 1, rotor: 0, time: -1, thrust_factor: 0.5}", "faults[0].time",
          "greater than or equal to 0"),
         ("{drone: 1, rotor: 0, time: 5, thrust_factor: 1.5}", "faults[0].thrust_factor",

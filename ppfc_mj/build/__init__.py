@@ -200,8 +200,9 @@ def build(s: Scenario) -> RunSpec:
 
 
 def _faults(s: Scenario, platforms: tuple[Platform, ...], timing: Timing) -> tuple[RotorFault, ...]:
-    """``faults``, checked against the run (drone, rotor, time), sorted by their step (faults of
-    one step in the file's order)."""
+    """``faults``, checked against the run (drone, rotor), sorted by their step (faults of one
+    step in the file's order). A fault at or after the end of the run is left out: it never
+    happens (a shortened run, ``--duration``); ``ppfc-mj run`` says so."""
     out = []
     n = len(platforms)
     for k, f in enumerate(s.faults):
@@ -212,10 +213,7 @@ def _faults(s: Scenario, platforms: tuple[Platform, ...], timing: Timing) -> tup
             raise _err(s, f"{key}.rotor", f"rotor {f.rotor} does not exist (rotors are 0..3)")
         step = int(round(f.time / timing.dt))
         if step >= timing.n_steps:
-            raise _err(
-                s, f"{key}.time",
-                f"{f.time:g} s is not within the run (0 <= time < duration = {s.duration:g} s)",
-            )  # fmt: skip
+            continue
         p = platforms[f.drone]
         lo = -math.inf if p.thrust_min is None else p.thrust_min
         hi = math.inf if p.thrust_max is None else p.thrust_max
