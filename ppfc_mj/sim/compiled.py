@@ -15,7 +15,7 @@ from mujoco import mj_step
 from ppfc_mj.jitkit import Layout, external
 from ppfc_mj.sim.kernel import BLOCK_START, N_FPAR, N_PAR, ROW, Field, IntField, kernel_for
 from ppfc_mj.sim.neighbours import table_size, uses_grid
-from ppfc_mj.sim.parts import Inputs, LoopParts
+from ppfc_mj.sim.parts import Inputs, LoopParts, composite_model
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES, series_shapes
 from ppfc_mj.world.comm import MESSAGE
 from ppfc_mj.world.faults import RotorFault
@@ -92,6 +92,8 @@ class CompiledBackend:
                 Field.ROTOR_STUCK: n4,
                 Field.FORCE_NEXT: n4,
                 Field.MEASURED: n4,
+                Field.BODY_NEXT: (n, 6),
+                Field.NOMINAL: n4,
                 Field.DOWNWASH_PAR: (n if spec.downwash is not None else 0, 3),  # none: off
             }
         )
@@ -130,9 +132,12 @@ class CompiledBackend:
             b.iv(IntField.COMM_PTR)[:] = channel.ptr
             b.iv(IntField.COMM_SENDER)[:] = channel.sender
             b.fv(Field.COMM_WEIGHT)[:] = channel.weight
+        nominal, gravity, lift, rigid = composite_model(spec, scene)
         b.fv(Field.PAR)[:] = [
-            tm.dt, DIVERGED_POSITION_M, np.sin(np.radians(SINGULAR_PITCH_DEG)), watch.cutoff
+            tm.dt, DIVERGED_POSITION_M, np.sin(np.radians(SINGULAR_PITCH_DEG)), watch.cutoff,
+            gravity, lift, rigid,
         ]  # fmt: skip
+        b.fv(Field.NOMINAL)[...] = nominal
         b.iv(IntField.PAR)[:] = [
             n,
             tm.n_steps,

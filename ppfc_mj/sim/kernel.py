@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from ppfc_mj.control.base import CompiledController
+from ppfc_mj.control.laws.composite import composite_rows
 from ppfc_mj.control.mixer import body_wrench, ideal_thrusts, saturated_thrusts
 from ppfc_mj.jitkit import (
     CompiledStep,
@@ -56,6 +57,7 @@ from ppfc_mj.world.rotors import (
     add_rotor_wrench,
     advance_rotors,
     measured_thrusts,
+    rotor_body_next,
     rotor_forces_next,
 )
 from ppfc_mj.world.sensors import corrupt
@@ -71,7 +73,7 @@ Field = IntEnum(  # float fields
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
     "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE COMM_RECEIVED COMM_SENT COMM_HELD COMM_WEIGHT "
     "COMM_ARRIVALS COMM_NO_ACCEL ROTOR_FACTOR ROTOR_STUCK FORCE_NEXT DOWNWASH_PAR WIND_IN AIR_DRAG "
-    "MEASURED",
+    "MEASURED BODY_NEXT NOMINAL COMPOSITE_P COMPOSITE_A",
     start=0,
 )
 IntField = IntEnum(  # int fields
@@ -81,8 +83,9 @@ IntField = IntEnum(  # int fields
     "COMM_HELD_STEP",
     start=0,
 )
-# Field.PAR: step, runaway distance, sin of the singular pitch, neighbour-search cutoff
-_DT, _FAR, _SINGULAR, _CUTOFF = range(4)
+# Field.PAR: step, runaway distance, sin of the singular pitch, neighbour-search cutoff; the
+# composite disturbances' true gravity, the controller's lift and its attitude model (1: rigid)
+_DT, _FAR, _SINGULAR, _CUTOFF, _GRAVITY, _LIFT, _RIGID = range(7)
 _N, _STEPS, _EVERY_CTRL, _EVERY_LOG, _START, _PER_DRONE, _NOISY, _WRENCH, _ROW, _STOP = range(10)
 _BLOCK, _GRID, _WIND = 10, 11, 12  # _WIND: rows of the wind table (0: still air)
 # The four measured channels, true and measured, are consecutive fields in the sensors' order.
@@ -94,13 +97,13 @@ assert [
 assert [Field.M_EULER_RATE - Field.M_POSITION, Field.M_EULER - Field.M_POSITION] == [3, 2]
 N_PAR, N_FPAR, ROW, BLOCK_START = (
     13,
-    4,
+    7,
     _ROW,
     _START,
 )  # IntField.PAR: its size; where the row and block live
 _LOG_ORDER = ("position", "quat_wxyz", "velocity", "euler", "desired_position", "d_true_position",
               "d_true_attitude", "wrench", "rotor_command", "rotor_thrust", "nearest_distance",
-              "nearest_partner")  # fmt: skip
+              "nearest_partner", "d_composite_position", "d_composite_attitude")  # fmt: skip
 assert tuple(PLANT_SERIES) == _LOG_ORDER, "_log_row writes the plant series in this order"
 assert tuple(WORLD_SERIES) == ("wind", "downwash", "comm_age"), "_log_row: the world series"
 # Rows of IntField.EXT: MuJoCo's arrays (the rotor arrays are the scene's on the wrench route).
@@ -290,8 +293,9 @@ def _put(out, col, a):
 
 
 @njit
-def _log_row(f, ix, cf, ci, b, out, rotor_force):
-    """The truth, the commands and the controller's telemetry into one log row."""
+def _log_row(f, ix, cf, ci, b, out, rotor_force, ctrl, act):
+    """The truth, the commands and the controller's telemetry into one log row; the composite
+    disturbances of the coming step (its rotor forces, :func:`rotor_body_next`)."""
     cols, tel = iv1(ix, IntField.LOG_COLS), iv2(ix, IntField.TEL, 2)
     ref, off = fv2(f, ix, Field.REF, COLUMNS), fv2(f, ix, Field.OFFSETS, 3)
     euler, mass, inertia = (
@@ -320,6 +324,19 @@ def _log_row(f, ix, cf, ci, b, out, rotor_force):
     near, partner = fv1(f, ix, Field.NEAR), iv1(ix, IntField.PARTNER)
     for i in range(near.shape[0]):
         out[cols[10] + i], out[cols[11] + i] = near[i], partner[i]
+    body, par = fv2(f, ix, Field.BODY_NEXT, 6), fv1(f, ix, Field.PAR)
+    rotor_body_next(ctrl, act, iv2(ix, IntField.ACT_ADR, 4), iv2(ix, IntField.CTRL_LIMITED, 4),
+                    fv2(f, ix, Field.CTRL_LO, 4), fv2(f, ix, Field.CTRL_HI, 4),
+                    fv2(f, ix, Field.LAG_TAU, 4), fv2(f, ix, Field.LAG_GAIN, 4),
+                    fv2(f, ix, Field.ROTOR_FACTOR, 4), fv3(f, ix, Field.ROTOR_WRENCH, 4, 6),
+                    fv2(f, ix, Field.ROTOR_NEXT, 4), fv2(f, ix, Field.FORCE_NEXT, 4),
+                    body)  # fmt: skip
+    d_p, d_a = fv2(f, ix, Field.COMPOSITE_P, 3), fv2(f, ix, Field.COMPOSITE_A, 3)
+    composite_rows(body, fw, tb, fv3(f, ix, Field.ROTATION, 3, 3), euler,
+                   fv2(f, ix, Field.EULER_RATE, 3), mass, inertia, fv2(f, ix, Field.NOMINAL, 4),
+                   par[_GRAVITY], par[_LIFT], par[_RIGID], d_p, d_a)  # fmt: skip
+    _put(out, cols[12], d_p)
+    _put(out, cols[13], d_a)
     world = iv1(ix, IntField.WORLD_COLS)  # the world series a run has (-1: not logged)
     for k, field in ((0, Field.WIND), (1, Field.DOWNWASH), (2, Field.COMM_AGE)):
         if world[k] >= 0:
@@ -411,7 +428,7 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
                         seen[i, c] |= breach[i, c]
             _truth(f, ix, b, qp[_PER_DRONE], qp[_WIND], rotor_force)
             if log_now:
-                _log_row(f, ix, cf, ci, b, log[row], rotor_force)
+                _log_row(f, ix, cf, ci, b, log[row], rotor_force, ctrl, act)
                 qp[_ROW] = row + 1
             if not wrench_route or k == qp[_STEPS] or code & Code.STOP:
                 truth_to_xfrc(iv1(ix, IntField.BODY_IDS), fv2(f, ix, Field.FORCE_WORLD, 3),

@@ -14,14 +14,16 @@ from __future__ import annotations
 import numpy as np
 
 from ppfc_mj.control.base import Desired, Measurement
+from ppfc_mj.control.laws.composite import composite_arrays
 from ppfc_mj.reference.heading import slots
 from ppfc_mj.rotation import body_rates_to_euler_rates, euler_zyx_to_matrix
 from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_blocks, nearest_from_pairs, uses_grid
-from ppfc_mj.sim.parts import Inputs, LoopParts
+from ppfc_mj.sim.parts import Inputs, LoopParts, composite_model
 from ppfc_mj.sim.result import series_shapes
 from ppfc_mj.world.comm import Channel
 from ppfc_mj.world.faults import RotorFault
+from ppfc_mj.world.rotors import rotor_body_wrench
 from ppfc_mj.world.sensors import corrupt
 from ppfc_mj.world.state import DroneState
 
@@ -65,6 +67,7 @@ class NumpyStep:
         self.rows = 0
         self.channel = None if spec.channel is None else Channel(spec.channel)
         self._stop_on_breach = spec.scenario.controller.on_breach == "stop"
+        self._composite_model = composite_model(spec, parts.scene)
 
     def series(self, rows: int) -> dict[str, np.ndarray]:
         return {name: v[:rows] for name, v in self.series_buffers.items()}
@@ -170,6 +173,14 @@ class NumpyStep:
         out["d_true_attitude"][row] = body_rates_to_euler_rates(
             state.euler, plant.torque_body / scene.inertia
         )
+        # The composite disturbances of the coming physics step: the rotor forces that step
+        # applies (Scene.rotor_force_next), the truth effects just applied, the state now.
+        body = rotor_body_wrench(scene.rotor_force_next(), scene.rotor_wrench)
+        nominal, gravity, lift, rigid = self._composite_model
+        out["d_composite_position"][row], out["d_composite_attitude"][row] = composite_arrays(
+            body, plant.force_world, plant.torque_body, state.rotation, state.euler,
+            state.euler_rate, scene.mass, scene.inertia, nominal, gravity, lift, rigid,
+        )  # fmt: skip
         out["wrench"][row] = self.wrench
         out["rotor_command"][row] = self.thrusts
         out["rotor_thrust"][row] = plant.rotor_thrusts()

@@ -23,7 +23,7 @@ from ppfc_mj.world.effects import Truth
 from ppfc_mj.world.plant import Plant
 from ppfc_mj.world.scene import Scene, build_scene
 
-__all__ = ["LoopParts", "make_parts", "make_scene", "mixer_for", "Inputs"]
+__all__ = ["LoopParts", "make_parts", "make_scene", "mixer_for", "Inputs", "composite_model"]
 
 
 @dataclass
@@ -151,3 +151,16 @@ class Inputs:
         if self.lossy:  # a message arrives with probability 1 - loss
             self.arrivals[...] = self.comm_rng.random(self.arrivals.shape) >= self.loss
         self.start = start
+
+
+def composite_model(spec: RunSpec, scene: Scene) -> tuple[np.ndarray, float, float, float]:
+    """The model the composite disturbances are measured against
+    (:mod:`ppfc_mj.control.laws.composite`): ``nominal`` ``(n, 4)`` ``[m_hat, I_hat]`` of the
+    controller's context, the true gravity, the controller's lift ``g_hat`` and ``rigid``
+    (1.0 for ``controller.attitude_model: rigid_body``, else 0.0: the paper's model)."""
+    ctx = spec.controller_context
+    nominal = np.column_stack(
+        [np.asarray(ctx.mass, dtype=float).reshape(-1), np.asarray(ctx.inertia, dtype=float)]
+    )
+    rigid = float(spec.scenario.controller.attitude_model == "rigid_body")
+    return nominal, float(-scene.model.opt.gravity[2]), float(ctx.gravity), rigid

@@ -27,6 +27,8 @@ PLANT_SERIES: dict[str, int] = {
     "rotor_thrust": 4,  # N, actual rotor force (after limits and motor lag)
     "nearest_distance": 1,  # m, to the nearest other drone (inf: none within the cutoff)
     "nearest_partner": 1,  # which drone that is (-1: none), as a float in the log
+    "d_composite_position": 3,  # m/s^2: what the nominal position model leaves (the truth's)
+    "d_composite_attitude": 3,  # rad/s^2: what the nominal attitude model leaves
 }
 """Series every run logs (values per drone); the world's series and the controller's telemetry
 follow them."""

@@ -49,7 +49,7 @@ from ppfc_mj.world.effects.base import Truth, truth_wrench
 from ppfc_mj.world.effects.downwash import Downwash
 from ppfc_mj.world.effects.wind import airspeed_drag
 from ppfc_mj.world.faults import RotorFault
-from ppfc_mj.world.rotors import clamp, rotor_output, rotor_sum
+from ppfc_mj.world.rotors import clamp, rotor_body_wrench, rotor_output
 from ppfc_mj.world.scene import Scene
 from ppfc_mj.world.state import DroneState
 
@@ -248,11 +248,9 @@ class Plant:
         state = self.scene.rotor_state_next(out=self._rotor_next)
         f = self._force_next
         f[...] = rotor_output(self.scene.rotor_factor, state)
-        w = self.scene.rotor_wrench  # (n, 4, 6)
-        body = [rotor_sum(*(f[:, k] for k in range(4)), *(w[:, k, c] for k in range(4)))
-                for c in range(6)]  # fmt: skip
-        force = np.stack(rotate(s.rotation, *body[:3]), axis=1)
-        torque = np.stack(rotate(s.rotation, *body[3:]), axis=1)
+        body = rotor_body_wrench(f, self.scene.rotor_wrench)
+        force = np.stack(rotate(s.rotation, body[:, 0], body[:, 1], body[:, 2]), axis=1)
+        torque = np.stack(rotate(s.rotation, body[:, 3], body[:, 4], body[:, 5]), axis=1)
         xfrc = self.data.xfrc_applied
         xfrc[self._body_ids, 0:3] = self.force_world + force
         xfrc[self._body_ids, 3:6] = self.torque_world + torque

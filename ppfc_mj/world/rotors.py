@@ -22,6 +22,8 @@ __all__ = [
     "rotor_sum",
     "measured_thrusts",
     "rotor_forces_next",
+    "rotor_body_wrench",
+    "rotor_body_next",
     "add_rotor_wrench",
     "advance_rotors",
 ]
@@ -82,6 +84,28 @@ def rotor_forces_next(ctrl, act, act_adr, limited, lo, hi, tau, gain, factor, st
             a = act_adr[i, r]
             state[i, r] = lagged_force(u, act[a], tau[i, r], gain[i, r]) if a >= 0 else u
             force[i, r] = rotor_output(factor[i, r], state[i, r])
+
+
+def rotor_body_wrench(force: np.ndarray, unit: np.ndarray) -> np.ndarray:
+    """``(n, 6)`` body-frame wrench ``[force, torque]`` about the centre of mass of the rotor
+    forces ``force`` ``(n, 4)`` with unit wrenches ``unit`` ``(n, 4, 6)``: ``sum_k F_k w_k``
+    (:func:`rotor_body_next` is its compiled twin)."""
+    return np.stack(
+        [rotor_sum(*(force[:, k] for k in range(4)), *(unit[:, k, c] for k in range(4)))
+         for c in range(6)], axis=1,
+    )  # fmt: skip
+
+
+@compiled_part
+def rotor_body_next(ctrl, act, act_adr, limited, lo, hi, tau, gain, factor, unit, state, force,
+                    body):  # fmt: skip
+    """:func:`rotor_forces_next` (``state``, ``force``) and the body wrench ``body`` ``(n, 6)``
+    of those forces (:func:`rotor_body_wrench`): what the rotors apply in the coming step."""
+    rotor_forces_next(ctrl, act, act_adr, limited, lo, hi, tau, gain, factor, state, force)
+    for i in range(force.shape[0]):
+        w, g = unit[i], force[i]
+        for c in range(6):
+            body[i, c] = rotor_sum(g[0], g[1], g[2], g[3], w[0, c], w[1, c], w[2, c], w[3, c])
 
 
 @compiled_part
