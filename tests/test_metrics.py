@@ -160,10 +160,17 @@ def test_observer_error_and_network_output() -> None:
     r = _result(_error([0.0] * 6))
     s = summarize(r)
     late = [k for k, t in enumerate(T) if t >= 3.0]
-    dt, dh = r.series["d_true_position"], r.series["d_hat_position"]
-    err = max(abs(dh[k, i, a] - dt[k, i, a]) for k in late for i in range(N) for a in range(3))
-    amp = max(abs(dt[k, i, a]) for k in late for i in range(N) for a in range(3))
-    assert s["observer_error_position"] == pytest.approx(err / amp, rel=1e-12)
+    for part in ("position", "attitude"):  # D_hat against the composite less the network
+        dc, dh = r.series[f"d_composite_{part}"], r.series[f"d_hat_{part}"]
+        nn = r.series[f"network_{part}"]
+        cells = [(k, i, a) for k in late for i in range(N) for a in range(3)]
+        err = max(abs(dh[c] - (dc[c] - nn[c])) for c in cells)
+        amp = max(abs(dc[c] - nn[c]) for c in cells)
+        assert s[f"observer_error_{part}"] == pytest.approx(err / amp, rel=1e-12)
+        injected = r.series[f"d_true_{part}"]  # the injected part alone is not what it measures
+        assert err / amp != pytest.approx(
+            max(abs(dh[c] - injected[c]) for c in cells) / max(abs(injected[c]) for c in cells)
+        )
     nn = r.series["network_position"]
     assert s["network_output_max"]["position_ms2"] == pytest.approx(np.abs(nn).max())
     assert s["max_funnel_ratio"] == pytest.approx(float(np.abs(r.series["iota"]).max()))
@@ -175,7 +182,7 @@ def test_a_controller_without_observers_or_networks_has_none_there() -> None:
     for name in ("d_hat_position", "d_hat_attitude", "network_position", "network_attitude"):
         del r.series[name]
     s = summarize(r)
-    assert s["observer_error_position"] is None
+    assert s["observer_error_position"] is None and s["observer_error_attitude"] is None
     assert s["network_output_max"] == {"position_ms2": None, "attitude_rads2": None}
     assert s["controller"] == "ppfc" and s["mse_position_m2"] is not None
 

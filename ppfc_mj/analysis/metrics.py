@@ -15,6 +15,9 @@ Definitions (also in ``docs/scenarios.md``):
   ``metrics.settling_band``; ``null`` if it never does.
 * ``min_distance_m``: smallest centre-to-centre distance over all pairs and *every physics step*
   (each drone's nearest neighbour, found every step: ``ppfc_mj.sim.neighbours``).
+* ``observer_error_position``, ``observer_error_attitude``: max over the steady window of
+  ``|D_hat - D|`` / max ``|D|``, ``D`` the composite disturbance the observer estimates
+  (:func:`observer_target`).
 * ``safe``: completed, minimum distance *above* the safety distance (the paper's ``d_ij > d``:
   a minimum exactly at ``d`` is unsafe), no contact, no funnel breach.
 """
@@ -29,7 +32,7 @@ from ppfc_mj.analysis.certificate import certify, model_mismatch
 from ppfc_mj.provenance import VERSION, versions
 from ppfc_mj.sim.result import RunResult
 
-__all__ = ["summarize", "PAPER_TABLE3", "table3_rows"]
+__all__ = ["summarize", "observer_target", "PAPER_TABLE3", "table3_rows"]
 
 PAPER_TABLE3: dict[str, tuple[str, float, str]] = {
     "mse_position_m2": ("MSE position", 0.005, "m^2"),
@@ -114,7 +117,8 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "convergence_time_s": convergence,
         "settling_band_m": s.metrics.settling_band,
         "steady_after_s": s.metrics.steady_after,
-        "observer_error_position": _observer_error(result, steady),
+        "observer_error_position": _observer_error(result, steady, "position"),
+        "observer_error_attitude": _observer_error(result, steady, "attitude"),
         "network_output_max": {
             "position_ms2": _largest(result, "network_position"),
             "attitude_rads2": _largest(result, "network_attitude"),
@@ -126,14 +130,28 @@ def summarize(result: RunResult) -> dict[str, Any]:
     return summary
 
 
-def _observer_error(result: RunResult, steady: np.ndarray) -> float | None:
-    """max ``|D_hat - D_true|`` / max ``|D_true|`` over the steady window (``None`` for a
-    controller without a position observer, or no disturbance)."""
-    if "d_hat_position" not in result.series or not steady.any():
+def observer_target(result: RunResult, part: str) -> np.ndarray | None:
+    """``(T, n, 3)``: what the ``part`` observer (``position`` | ``attitude``) estimates in its
+    own model, the composite disturbance less the network's output where the controller logs one
+    (the observer's model holds the network: :mod:`ppfc_mj.control.laws.composite`); ``None``
+    for a controller without that observer."""
+    if f"d_hat_{part}" not in result.series:
         return None
-    d_true = result.d_true_position[steady]
-    scale = np.abs(d_true).max()
-    return _f(np.abs(result.d_hat_position[steady] - d_true).max() / scale) if scale > 0 else None
+    target = result.series[f"d_composite_{part}"]
+    network = result.series.get(f"network_{part}")
+    return target if network is None else target - network
+
+
+def _observer_error(result: RunResult, steady: np.ndarray, part: str) -> float | None:
+    """max ``|D_hat - D|`` / max ``|D|`` over the steady window, ``D`` the observer's target
+    (:func:`observer_target`); ``None`` for a controller without that observer, or ``D = 0``."""
+    target = observer_target(result, part)
+    if target is None or not steady.any():
+        return None
+    d = target[steady]
+    scale = np.nanmax(np.abs(d))
+    err = np.nanmax(np.abs(result.series[f"d_hat_{part}"][steady] - d))
+    return _f(err / scale) if scale > 0 else None
 
 
 def _largest(result: RunResult, name: str) -> float | None:

@@ -14,6 +14,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ppfc_mj.analysis.metrics import observer_target
 from ppfc_mj.record.layout import (
     NEAR_FACTOR,
     NEAREST_PATH,
@@ -201,16 +202,15 @@ def _details(result: RunResult, plan: RecordingPlan) -> rrb.Tabs:
 
     def observer(part: str):
         columns = list(drones)
-        hat, true = getattr(result, f"d_hat_{part}"), getattr(result, f"d_true_{part}")
-        both = np.concatenate([hat[:, columns], true[:, columns]])  # (2T, k, 3)
+        hat, target = getattr(result, f"d_hat_{part}"), observer_target(result, part)
+        both = np.concatenate([hat[:, columns], target[:, columns]])  # (2T, k, 3)
         ranges = _ranges(np.moveaxis(both, 1, 0).reshape(len(drones), -1))
 
         def make(a: int) -> rrb.TimeSeriesView:
             i, rng = drones[a], ranges[a]
             axis = rrb.ScalarAxis(range=rng) if rng else None
-            return _plot(
-                f"/observer/drone{i}/{part}", f"drone{i}: D_hat vs D ({part})", axis_y=axis
-            )
+            title = f"drone{i}: D_hat vs composite D ({part}; thin: injected only)"
+            return _plot(f"/observer/drone{i}/{part}", title, axis_y=axis)
 
         return _per_drone(tuple(range(len(drones))), f"observer ({part})", make)
 

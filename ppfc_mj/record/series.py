@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+from ppfc_mj.analysis.metrics import observer_target
 from ppfc_mj.record.columns import ColumnSet
 from ppfc_mj.record.layout import (
     NEAREST_PATH,
@@ -30,6 +31,7 @@ from ppfc_mj.record.style import (
     Style,
     add_scalars,
     add_style,
+    dark,
     drone_color,
     light,
     line_style,
@@ -110,7 +112,16 @@ _FUNNEL_STYLES = [
     for k, a in enumerate(AXES)
 ]
 _EPS_STYLE = line_style([f"eps_{a}" for a in AXES], AXIS_COLORS)
-_OBSERVER_STYLE = _beside_style(([f"D_{a} true" for a in AXES], [f"D_hat_{a}" for a in AXES]))
+_OBSERVER_STYLE = line_style(  # like with like: D_hat over what it estimates, wide and light;
+    # the injected part alone (d_true_*, not what the observer estimates) thin and dark
+    [
+        *(f"D_{a} composite - nn (the observer's target)" for a in AXES),
+        *(f"D_{a} injected only (truth effects)" for a in AXES),
+        *(f"D_hat_{a}" for a in AXES),
+    ],
+    [*(light(c, 0.6) for c in AXIS_COLORS), *(dark(c) for c in AXIS_COLORS), *AXIS_COLORS],
+    [4.0] * 3 + [0.75] * 3 + [1.5] * 3,
+)
 _NETWORK_STYLES = {
     part: line_style([f"W^T S_{a} ({part})" for a in AXES], AXIS_COLORS)
     for part in ("position", "attitude")
@@ -146,14 +157,14 @@ def log_drone_series(sets: Sets, result: RunResult, drones: range) -> None:
     err, rho = result.formation_error[:, sl], result.funnel[:, sl]
     funnel = _drone_major(np.stack([err, rho, -rho], axis=-1))  # (k, axis, T, [E, +rho, -rho])
     eps = _drone_major(result.eps[:, sl]) if "eps" in logged else None
-    observer = {
+    observer = {  # [target, injected only, D_hat] (see _OBSERVER_STYLE)
         p: _drone_major(
             np.concatenate(
-                [getattr(result, f"d_true_{p}")[:, sl], getattr(result, f"d_hat_{p}")[:, sl]], -1
+                [target[:, sl], logged[f"d_true_{p}"][:, sl], logged[f"d_hat_{p}"][:, sl]], -1
             )
         )
         for p in ("position", "attitude")
-        if f"d_hat_{p}" in logged
+        if (target := observer_target(result, p)) is not None
     }
     network = {
         p: _drone_major(logged[f"network_{p}"][:, sl])

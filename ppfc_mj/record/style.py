@@ -64,6 +64,11 @@ def light(color: Sequence[int], f: float = 0.55) -> tuple[int, int, int]:
     return tuple(int(round(c + (255 - c) * f)) for c in color)  # type: ignore[return-value]
 
 
+def dark(color: Sequence[int], f: float = 0.45) -> tuple[int, int, int]:
+    """``color`` blended towards black by ``f``."""
+    return tuple(int(round(c * (1.0 - f))) for c in color)  # type: ignore[return-value]
+
+
 @dataclass
 class Sets:
     """The columns of one send: static styling, the series on ``sim_time``, two-point lines."""
