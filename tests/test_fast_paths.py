@@ -175,6 +175,10 @@ FEATURES = {
         "realistic", "controller.attitude_model=rigid_body",
         "controller.roll_pitch_yaw=measured", "controller.max_tilt_deg=20",
     ),
+    "controller model mismatch (mass, inertia): the composite disturbances": (
+        "paper_safe", "controller.model.mass=0.8", "controller.model.inertia=[1.0, 1.5, 2.0]",
+        "controller.on_breach=continue",
+    ),
     "hover, estimators off": (
         "ablation_no_estimators", "reference.path={kind: hover, position: [1, 1, 1]}",
     ),
