@@ -173,3 +173,33 @@ def test_the_summary_measures_the_observers_against_their_targets() -> None:
         d = target[steady]
         expected = np.abs(r.series[f"d_hat_{part}"][steady] - d).max() / np.abs(d).max()
         assert r.summary[f"observer_error_{part}"] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("route", ["actuators", "wrench"])
+def test_the_composite_takes_the_coming_steps_rotor_forces(route: str) -> None:
+    """Lagged motors (30 ms) on both rotor routes, the controller believing 0.9 kg: row ``k``'s
+    composite is MuJoCo's step ``k -> k+1`` (velocity difference) less the model with the
+    thrust of *that* step, which ``rotor_thrust`` logs one row later; the last step's thrust
+    (``rotor_thrust`` of row ``k``) would be wrong by the motor lag."""
+    r = simulate(
+        load_scenario(
+            SCENARIOS / "realistic.yaml",
+            [
+                "duration=1",
+                "logging.rate=1000",
+                "controller.on_breach=continue",
+                f"physics.rotor_route={route}",
+                "controller.model.mass=0.9",
+                "controller.backend=numpy",
+            ],
+        ),  # fmt: skip
+        progress=False,
+    )
+    assert r.status == "completed" and not [e for e in r.events if e.kind == "contact"]
+    accel = np.diff(r.velocity, axis=0) / DT
+    axis = quat_wxyz_to_matrix(r.quat_wxyz[:-1])[..., :, 2]
+    fall = np.array([0.0, 0.0, G])
+    for thrust, agrees in ((r.rotor_thrust[1:], True), (r.rotor_thrust[:-1], False)):
+        model = thrust.sum(axis=2)[..., None] * axis / 0.9 - fall
+        err = np.abs(r.d_composite_position[:-1] - (accel - model)).max()
+        assert (err < 1e-9) if agrees else (err > 1e-2), err
