@@ -77,14 +77,8 @@ def composite_rows(body, force_world, torque_body, rot, euler, euler_rate, mass,
     ``nominal`` ``(n, 4)`` ``[m_hat, Ix_hat, Iy_hat, Iz_hat]``; ``D_X``, ``D_Xi`` into the
     ``(n, 3)`` outputs (:func:`composite_arrays` is its numpy twin)."""
     for i in range(body.shape[0]):
-        b, fw, tb, e, w, nm = (
-            body[i],
-            force_world[i],
-            torque_body[i],
-            euler[i],
-            euler_rate[i],
-            nominal[i],
-        )
+        b, fw, tb = body[i], force_world[i], torque_body[i]
+        e, w, nm = euler[i], euler_rate[i], nominal[i]
         p = composite_position(rot[i], b[0], b[1], b[2], fw[0], fw[1], fw[2], mass[i], gravity,
                                nm[0], lift)  # fmt: skip
         a = composite_attitude(b[3], b[4], b[5], tb[0], tb[1], tb[2], e[0], e[1], w[0], w[1], w[2],
