@@ -97,11 +97,15 @@ EPILOG = (
 
 
 def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
-                       controller: str = "ppfc", world: bool = False):  # fmt: skip
+                       controller: str = "ppfc", world: bool = False,
+                       coupling: str | None = None):  # fmt: skip
     """The benchmark scenario: ``n`` paper drones in a grid on the paper's helix, flown by
     ``controller`` (``controller.kind``) on ``backend``, never stopped by a breach; ``world``:
-    with every effect of :data:`WORLD`."""
+    with every effect of :data:`WORLD`; ``coupling``: ``controller.coupling`` (``None``: the
+    build's choice)."""
     from ppfc_mj.api import parse_scenario
+
+    extra = {} if coupling is None else {"coupling": coupling}
 
     return parse_scenario(
         {
@@ -109,7 +113,12 @@ def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
             "duration": steps * 0.001,
             "physics": {"timestep": 0.001, "rotor_route": route},
             "formation": {"kind": "grid", "count": n, "spacing": 1.0, "topology": "nearest"},
-            "controller": {"kind": controller, "backend": backend, "on_breach": "continue"},
+            "controller": {
+                "kind": controller,
+                "backend": backend,
+                "on_breach": "continue",
+                **extra,
+            },  # fmt: skip
             **(WORLD if world else {}),
         }
     )

@@ -20,10 +20,13 @@ __all__ = [
     "json_safe",
     "OUTPUT_FILES",
     "COMPARE_FILES",
+    "CLAIMS_FILES",
 ]
 
 COMPARE_FILES = ("compare.json", "compare.csv", "compare.rrd")  # what `ppfc-mj compare` writes
-OUTPUT_FILES = ("summary.json", "recording.rrd", "error.txt", "scenario.yaml", *COMPARE_FILES)
+CLAIMS_FILES = ("claims.json", "claims.md")  # what `ppfc-mj claims` writes
+OUTPUT_FILES = ("summary.json", "recording.rrd", "error.txt", "scenario.yaml", *COMPARE_FILES,
+                *CLAIMS_FILES)  # fmt: skip
 """Files that mark a folder as holding an earlier run's (or comparison's) outputs."""
 
 
