@@ -99,26 +99,18 @@ EPILOG = (
 def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
                        controller: str = "ppfc", world: bool = False,
                        coupling: str | None = None):  # fmt: skip
-    """The benchmark scenario: ``n`` paper drones in a grid on the paper's helix, flown by
-    ``controller`` (``controller.kind``) on ``backend``, never stopped by a breach; ``world``:
-    with every effect of :data:`WORLD`; ``coupling``: ``controller.coupling`` (``None``: the
-    build's choice)."""
+    """``n`` paper drones in a grid on the paper's helix, flown by ``controller`` on ``backend``
+    with ``coupling`` (None: the build's), never stopped by a breach; ``world``: :data:`WORLD`."""
     from ppfc_mj.api import parse_scenario
 
-    extra = {} if coupling is None else {"coupling": coupling}
-
+    ctrl = {"kind": controller, "backend": backend, "on_breach": "continue"}
     return parse_scenario(
         {
             "name": f"bench_grid_{n}",
             "duration": steps * 0.001,
             "physics": {"timestep": 0.001, "rotor_route": route},
             "formation": {"kind": "grid", "count": n, "spacing": 1.0, "topology": "nearest"},
-            "controller": {
-                "kind": controller,
-                "backend": backend,
-                "on_breach": "continue",
-                **extra,
-            },  # fmt: skip
+            "controller": ctrl if coupling is None else {**ctrl, "coupling": coupling},
             **(WORLD if world else {}),
         }
     )

@@ -6,12 +6,10 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:  # numpy and the simulation load when the claims are measured, not on --help
-    from ppfc_mj.claims.runs import ClaimRuns
-
-QUICK_DURATION_S = 2.0  # --quick without --duration (ppfc_mj.claims.runs uses it)
+# runs is cheap to import (numpy and the simulation load inside fly_claims); rows is not
+from ppfc_mj.claims.runs import QUICK_DURATION_S, ClaimRuns, fly_claims
 
 __all__ = ["COMMAND", "HELP", "DESCRIPTION", "EPILOG", "add_arguments", "run_from_args",
            "claims_report", "table_markdown", "DEFAULT_OUT"]  # fmt: skip
@@ -131,7 +129,6 @@ def _text(report: dict[str, Any]) -> str:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """``ppfc-mj claims``: refuse an earlier result, fly, write, print; exit 0."""
-    from ppfc_mj.claims.runs import fly_claims
     from ppfc_mj.errors import PpfcError
     from ppfc_mj.outputs import prepare_out_dir, write_json_atomic, write_text_atomic
 

@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ppfc_mj._resources import scenarios_dir
-from ppfc_mj.claims.command import QUICK_DURATION_S
 
 if TYPE_CHECKING:
     from ppfc_mj.compare import Comparison
@@ -19,6 +18,7 @@ __all__ = ["ClaimRuns", "fly_claims", "PAPER", "PAPER_SAFE", "BASELINES", "QUICK
 PAPER = "paper"  # the paper's setting (rho0 = 2.5: the literal 2 is singular)
 PAPER_SAFE = "paper_safe"  # the comparison's scenario (rho0 = 2.75)
 BASELINES = ("ppfc", "pid", "smc")  # the paper compares with PID and sliding-mode control
+QUICK_DURATION_S = 2.0  # --quick without --duration
 
 
 @dataclass
