@@ -314,7 +314,7 @@ def _safety_condition(runs: ClaimRuns) -> dict[str, Any]:
         "paper.yaml's a-priori certificate (ppfc-mj validate): right side minus d, worst pair",
         ok,
         "with 0.4 m spacing and rho_inf = 0.2 the right side is 0.4 - 1.2 = -0.8 m: the paper's "
-        "own parameters never satisfy its condition; the measured distances are above",
+        "own parameters never satisfy its condition (the distances measured: rows 7, 8 and 11)",
         cert, shortened=runs.shortened, from_runs=False,
     )  # fmt: skip
 
