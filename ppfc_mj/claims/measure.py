@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from ppfc_mj.analysis.metrics import observer_target
+
 if TYPE_CHECKING:
     from ppfc_mj.sim.result import RunResult
 
@@ -55,14 +57,17 @@ def observer_estimate(
 ) -> dict[str, Any]:
     """How well an observer's estimate ``d_hat_<subsystem>`` follows the disturbance it estimates.
 
-    The one measurement of the observer claims. The truth is ``d_composite_<subsystem>`` (the
-    composite disturbance the observer estimates: the plant's truth plus what the controller's
-    model leaves out) where the run logs it, else ``d_true_<subsystem>`` (the injected truth
-    effects alone); ``truth`` names which. ``scale`` is the truth's amplitude (largest
-    ``|truth|`` over drones, axes and samples after ``t = 0``); ``settle_s`` the first time
-    after which every drone's and axis' ``|d_hat - truth|`` stays within
-    ``band_fraction * scale``; ``error_after`` the largest error from ``after_s`` on, absolute
-    and as a fraction of ``scale``. Empty values (``None``) for a run without that observer.
+    The one measurement of the observer claims. The truth is what the observer estimates in its
+    own model (:func:`ppfc_mj.analysis.metrics.observer_target`: the composite disturbance
+    ``d_composite_<subsystem>``, the plant's truth plus what the controller's model leaves out,
+    less the network's output) where the run logs it, else ``d_true_<subsystem>`` (the injected
+    truth effects alone); ``truth`` names which. ``scale`` is the truth's amplitude from
+    ``after_s`` on (largest ``|truth|`` over drones and axes: the disturbance of the flight,
+    not of the start-up transient, whose angular rates make the attitude composite hundreds of
+    times larger); ``settle_s`` the first time after which every drone's and axis'
+    ``|d_hat - truth|`` stays within ``band_fraction * scale``; ``error_after`` the largest error
+    from ``after_s`` on, absolute and as a fraction of ``scale``. Empty values (``None``) for a
+    run without that observer.
     """
     composite, external = f"d_composite_{subsystem}", f"d_true_{subsystem}"
     truth_name = composite if composite in result.series else external
@@ -71,20 +76,22 @@ def observer_estimate(
         "scale": None, "settle_s": None, "error_after": None, "error_after_fraction": None,
     }  # fmt: skip
     est = result.series.get(f"d_hat_{subsystem}")
-    truth = result.series.get(truth_name)
+    if composite in result.series:
+        truth = observer_target(result, subsystem)
+    else:
+        truth = result.series.get(truth_name)
     t = result.t
-    if est is None or truth is None or t.size < 2:
+    late = t >= after_s
+    if est is None or truth is None or t.size < 2 or not late.any():
         return out
     err = np.abs(est - truth).reshape(t.size, -1).max(axis=1)
-    scale = float(np.abs(truth[1:]).max())
+    scale = float(np.abs(truth[late]).max())
     out["scale"] = _f(scale)
     if scale <= 0:
         return out
     out["settle_s"] = settle_time(t, err, band_fraction * scale)
-    late = t >= after_s
-    if late.any():
-        out["error_after"] = _f(err[late].max())
-        out["error_after_fraction"] = _f(err[late].max() / scale)
+    out["error_after"] = _f(err[late].max())
+    out["error_after_fraction"] = _f(err[late].max() / scale)
     return out
 
 

@@ -72,7 +72,7 @@ def _observer_row(r: RunResult, subsystem: str, short: bool,
     composite = o["truth"].startswith("d_composite")
     truth_words = (
         (
-            "the composite disturbance the observer estimates (d_composite_"
+            "what the observer estimates in its model (less the network's output: d_composite_"
             if composite
             else "the injected truth effects alone (d_true_"
         )
@@ -104,7 +104,7 @@ def _observer_row(r: RunResult, subsystem: str, short: bool,
         f"5 % band from {_g(settle, 3, 's')}; error after 3 s {_g(o['error_after'], 3, unit)} "
         f"({_g(frac and 100 * frac, 2)} % of {_g(o['scale'], 3, unit)})",
         f"{PAPER_RUN}; max over drones and axes of |d_hat_{subsystem} - {o['truth']}|; settled: "
-        "stays within 5 % of the truth's amplitude (its largest |value|) to the end",
+        "stays within 5 % of the truth's amplitude (its largest |value| from 3 s on) to the end",
         ok, why, o, shortened=short,
     )  # fmt: skip
 
