@@ -99,4 +99,7 @@ def test_observer_measurement_prefers_the_composite_truth() -> None:
     assert composite["truth"] == "d_composite_position"
     # |err| = 0.5 exp(-5 t) <= 0.05 * 0.1 from t = ln(100) / 5 = 0.92 s on
     assert composite["settle_s"] == pytest.approx(np.log(100) / 5, abs=0.011)
-    assert composite["error_after_fraction"] == pytest.approx(5 * np.exp(-15), rel=1e-6)
+    # ... against the disturbance's amplitude from 3 s on (the band's scale)
+    scale = 0.1 * np.abs(np.sin(t[t >= 3.0])).max()
+    assert composite["scale"] == pytest.approx(scale, rel=1e-12)
+    assert composite["error_after_fraction"] == pytest.approx(0.5 * np.exp(-15) / scale, rel=1e-6)
