@@ -19,17 +19,14 @@ from collections.abc import Sequence
 from enum import IntEnum
 from typing import Any
 
-import numpy as np
-
 from ppfc_mj.control.laws.attitude import rigid_body_torque
 from ppfc_mj.control.laws.cascade import projected_thrust
 from ppfc_mj.control.laws.command_filter import filter_step
 from ppfc_mj.control.laws.coupling import (
-    csr,
+    SparseCoupling,
     csr_matvec3,
     distributed_couple3,
     distributed_errors3,
-    lu_factors,
     lu_solve3,
 )
 from ppfc_mj.control.laws.funnel import funnel_value
@@ -104,41 +101,27 @@ def pack(
     smooths ``filter_width`` values per drone (the cascades' roll and pitch: 2; the geometric
     controller's thrust vector: 3)."""
     n = ctrl.n_drones
-    h = ctrl.topology.coupling
-    lower, upper = lu_factors(h)
-    sparse = {"h": csr(h), "l": csr(lower), "u": csr(np.triu(upper, 1))}
-    nnz = {k: len(v[1]) for k, v in sparse.items()}
+    distributed = ctrl.formation.distributed
+    coupling = SparseCoupling.of(ctrl.topology.coupling, distributed)
+    coupling_floats, coupling_ints = coupling.shapes(fields, IntField)
     floats = {field: (n, 3) for field in fields}
     floats.update(
         {
             fields.PAR: (len(Param),),
             fields.MASS: (n,),
             fields.MIN_UZ: (n,),
-            fields.H_VAL: (nnz["h"],),
-            fields.L_VAL: (nnz["l"],),
-            fields.U_VAL: (nnz["u"],),
-            fields.DIAG: (n,),
+            **coupling_floats,
             fields.FILT_VALUE: (n, filter_width),
             fields.FILT_RATE: (n, filter_width),
             fields.FILT_ACCEL: (n, filter_width),
         }
     )
-    ints = {
-        IntField.PAR: (len(IntParam),),
-        IntField.BREACH: (n, 3),
-        IntField.H_PTR: (n + 1,),
-        IntField.H_IDX: (nnz["h"],),
-        IntField.L_PTR: (n + 1,),
-        IntField.L_IDX: (nnz["l"],),
-        IntField.U_PTR: (n + 1,),
-        IntField.U_IDX: (nnz["u"],),
-    }
+    ints = {IntField.PAR: (len(IntParam),), IntField.BREACH: (n, 3), **coupling_ints}
     b = Layout(floats, ints)
     s = ctrl.settings if settings is None else settings
     par = b.fv(fields.PAR)
     par[Param.DT], par[Param.GRAVITY], par[Param.MAX_TAN] = ctrl.dt, ctrl.gravity, ctrl.max_tan
     par[Param.FILT_WN], par[Param.FILT_ZETA] = s.filter_frequency, s.filter_damping
-    distributed = ctrl.formation.distributed
     b.iv(IntField.PAR)[IntParam.N] = n
     b.iv(IntField.PAR)[IntParam.DISTRIBUTED] = distributed
     for field, value in (
@@ -148,17 +131,10 @@ def pack(
         (fields.RHO0, ctrl.funnel.rho0),
         (fields.RHO_INF, ctrl.funnel.rho_inf),
         (fields.DECAY, ctrl.funnel.decay),
-        (fields.DIAG, np.diag(h) if distributed else np.diag(upper)),  # h_ii, or U_ii of LU
         *own,
     ):
         b.fv(field)[...] = value
-    for name, (ptr_f, idx_f, val_f) in (
-        ("h", (IntField.H_PTR, IntField.H_IDX, fields.H_VAL)),
-        ("l", (IntField.L_PTR, IntField.L_IDX, fields.L_VAL)),
-        ("u", (IntField.U_PTR, IntField.U_IDX, fields.U_VAL)),
-    ):
-        ptr, idx, val = sparse[name]
-        b.iv(ptr_f)[:], b.iv(idx_f)[:], b.fv(val_f)[:] = ptr, idx, val
+    coupling.fill(b, fields, IntField)
     return b
 
 

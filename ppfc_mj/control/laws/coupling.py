@@ -24,6 +24,9 @@ nearest neighbours) the factors stay sparse, so the cost grows with the number o
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 from ppfc_mj.lawkit import compiled_part, law
@@ -38,6 +41,7 @@ __all__ = [
     "lu_factors",
     "csr_matvec3",
     "lu_solve3",
+    "SparseCoupling",
 ]
 
 COUPLINGS = ("inverse", "distributed")
@@ -138,6 +142,52 @@ def lu_factors(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             a[k + 1 :, k] /= a[k, k]
             a[k + 1 :, k + 1 :] -= np.outer(a[k + 1 :, k], a[k, k + 1 :])
     return np.tril(a, -1), np.triu(a)
+
+
+@dataclass(frozen=True)
+class SparseCoupling:
+    """``H`` and its LU factors in CSR form, and the diagonal the compiled coupling divides by,
+    as a compiled controller's buffers hold them (fields ``H_VAL``, ``L_VAL``, ``U_VAL``,
+    ``DIAG`` and ``H_PTR``, ``H_IDX``, ``L_PTR``, ... of its float and int field enums).
+
+    Attributes:
+        csr: ``{"h": H, "l": L without its diagonal, "u": U without its diagonal}``, each
+            ``(ptr, idx, val)``.
+        diag: ``h_ii`` for the distributed coupling, ``U_ii`` for the LU solve of ``H^-1``.
+    """
+
+    csr: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    diag: np.ndarray
+
+    @classmethod
+    def of(cls, h: np.ndarray, distributed: bool) -> SparseCoupling:
+        lower, upper = lu_factors(h)
+        sparse = {"h": csr(h), "l": csr(lower), "u": csr(np.triu(upper, 1))}
+        return cls(sparse, np.diag(h) if distributed else np.diag(upper))
+
+    def _fields(self, floats: Any, ints: Any) -> dict[str, tuple[Any, Any, Any]]:
+        return {
+            "h": (ints.H_PTR, ints.H_IDX, floats.H_VAL),
+            "l": (ints.L_PTR, ints.L_IDX, floats.L_VAL),
+            "u": (ints.U_PTR, ints.U_IDX, floats.U_VAL),
+        }
+
+    def shapes(self, floats: Any, ints: Any) -> tuple[dict[Any, tuple[int]], dict[Any, tuple[int]]]:
+        """The float and int field shapes of the coupling's buffers."""
+        n = self.diag.shape[0]
+        float_shapes, int_shapes = {floats.DIAG: (n,)}, {}
+        for name, (ptr_f, idx_f, val_f) in self._fields(floats, ints).items():
+            nnz = len(self.csr[name][1])
+            float_shapes[val_f] = (nnz,)
+            int_shapes[ptr_f], int_shapes[idx_f] = (n + 1,), (nnz,)
+        return float_shapes, int_shapes
+
+    def fill(self, b: Any, floats: Any, ints: Any) -> None:
+        """Write the coupling into the buffers ``b`` (a ``jitkit.Layout``)."""
+        for name, (ptr_f, idx_f, val_f) in self._fields(floats, ints).items():
+            ptr, idx, val = self.csr[name]
+            b.iv(ptr_f)[:], b.iv(idx_f)[:], b.fv(val_f)[:] = ptr, idx, val
+        b.fv(floats.DIAG)[:] = self.diag
 
 
 @compiled_part

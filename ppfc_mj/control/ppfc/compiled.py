@@ -27,11 +27,10 @@ from ppfc_mj.control.laws.attitude import (
 )
 from ppfc_mj.control.laws.command_filter import filter_step
 from ppfc_mj.control.laws.coupling import (
-    csr,
+    SparseCoupling,
     csr_matvec3,
     distributed_couple3,
     distributed_errors3,
-    lu_factors,
     lu_solve3,
 )
 from ppfc_mj.control.laws.funnel import funnel_rates, funnel_value, transform_error
@@ -100,11 +99,8 @@ def pack(ctrl) -> Layout:
     """The buffers of ``ctrl`` (a reset :class:`PPFController`): parameters, sparse coupling."""
     g, net, n = ctrl.gains, ctrl.gains.network, ctrl.n_drones
     j = net.n_nodes
-    h = ctrl.topology.coupling
-    lower, upper = lu_factors(h)
-    diag = np.diag(h)
-    sparse = {"h": csr(h), "l": csr(lower), "u": csr(np.triu(upper, 1))}
-    nnz = {k: len(v[1]) for k, v in sparse.items()}
+    coupling = SparseCoupling.of(ctrl.topology.coupling, g.coupling == "distributed")
+    coupling_floats, coupling_ints = coupling.shapes(Field, IntField)
     n3 = (n, 3)
     floats = {field: n3 for field in Field}
     floats.update(
@@ -114,10 +110,7 @@ def pack(ctrl) -> Layout:
             Field.MIN_UZ: (n,),
             Field.CENTRES_POS: (j,),
             Field.CENTRES_ATT: (j,),
-            Field.H_VAL: (nnz["h"],),
-            Field.L_VAL: (nnz["l"],),
-            Field.U_VAL: (nnz["u"],),
-            Field.DIAG: (n,),
+            **coupling_floats,
             Field.W_POS: (n, j, 3),
             Field.W_ATT: (n, j, 3),
             Field.PHI_POS: (n, j),
@@ -130,12 +123,7 @@ def pack(ctrl) -> Layout:
     ints = {
         IntField.PAR: (len(IntParam),),
         IntField.BREACH: n3,
-        IntField.H_PTR: (n + 1,),
-        IntField.H_IDX: (nnz["h"],),
-        IntField.L_PTR: (n + 1,),
-        IntField.L_IDX: (nnz["l"],),
-        IntField.U_PTR: (n + 1,),
-        IntField.U_IDX: (nnz["u"],),
+        **coupling_ints,
     }
     b = Layout(floats, ints)
     par, qp = b.fv(Field.PAR), b.iv(IntField.PAR)
@@ -176,15 +164,7 @@ def pack(ctrl) -> Layout:
         (Field.CENTRES_ATT, ctrl.net_attitude.centres),
     ):
         b.fv(field)[...] = value
-    for name, fields in (
-        ("h", (IntField.H_PTR, IntField.H_IDX, Field.H_VAL)),
-        ("l", (IntField.L_PTR, IntField.L_IDX, Field.L_VAL)),
-        ("u", (IntField.U_PTR, IntField.U_IDX, Field.U_VAL)),
-    ):
-        ptr, idx, val = sparse[name]
-        b.iv(fields[0])[:], b.iv(fields[1])[:], b.fv(fields[2])[:] = ptr, idx, val
-    # DIAG: h_ii for the distributed variant, U_ii for the LU solve.
-    b.fv(Field.DIAG)[:] = diag if g.coupling == "distributed" else np.diag(upper)
+    coupling.fill(b, Field, IntField)
     return b
 
 
