@@ -28,7 +28,9 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
+from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.laws.funnel import Funnel
+from ppfc_mj.control.laws.position import thrust_vector_bounds
 from ppfc_mj.control.topology import Topology
 from ppfc_mj.errors import PpfcError
 from ppfc_mj.registry import Registry
@@ -37,6 +39,7 @@ __all__ = [
     "Measurement",
     "Desired",
     "ControllerContext",
+    "NominalModel",
     "Controller",
     "CompiledController",
     "CONTROLLERS",
@@ -124,6 +127,36 @@ class ControllerContext:
     @property
     def n_drones(self) -> int:
         return self.topology.n_drones
+
+
+class NominalModel:
+    """What every shipped controller keeps of its :class:`ControllerContext` (a mixin; a
+    controller of your own may use it too)."""
+
+    def adopt(
+        self,
+        context: ControllerContext,
+        coupling: str,
+        min_vertical_thrust: float,
+        max_tilt_deg: float,
+    ) -> None:
+        """Set ``context``, ``n_drones``, ``topology``, ``funnel``, ``formation`` (the
+        :class:`~ppfc_mj.control.laws.coupling.FormationCoupling` of ``coupling``: ``inverse``
+        or ``distributed``), the nominal ``mass`` ``(n,)`` and ``inertia`` ``(n, 3)``,
+        ``gravity``, ``dt``, ``lift`` (``[0, 0, g]``) and the flyable thrust vector's bounds
+        ``min_uz`` ``(n,)`` N and ``max_tan`` (``thrust_vector_bounds``)."""
+        n = context.n_drones
+        self.context, self.n_drones = context, n
+        self.topology, self.funnel = context.topology, context.funnel
+        topo = self.topology
+        self.formation = FormationCoupling(topo.coupling, topo.coupling_inv, coupling)
+        self.mass = np.asarray(context.mass, dtype=float).reshape(n)
+        self.inertia = np.asarray(context.inertia, dtype=float).reshape(n, 3)
+        self.gravity, self.dt = float(context.gravity), float(context.dt)
+        self.lift = np.array([0.0, 0.0, self.gravity])
+        self.min_uz, self.max_tan = thrust_vector_bounds(
+            min_vertical_thrust, max_tilt_deg, self.mass, self.gravity
+        )
 
 
 @dataclass(frozen=True)

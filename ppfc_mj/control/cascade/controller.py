@@ -32,16 +32,14 @@ from typing import Any
 
 import numpy as np
 
-from ppfc_mj.control.base import Controller, ControllerContext, Desired, Measurement
+from ppfc_mj.control.base import Controller, ControllerContext, Desired, Measurement, NominalModel
 from ppfc_mj.control.laws.attitude import attitude_error, rigid_body_torque
 from ppfc_mj.control.laws.cascade import projected_thrust
 from ppfc_mj.control.laws.command_filter import CommandFilter
-from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.laws.funnel import funnel_value
 from ppfc_mj.control.laws.position import (
     desired_roll_pitch,
     limit_thrust_vector,
-    thrust_vector_bounds,
     virtual_input,
 )
 
@@ -85,7 +83,7 @@ def per_drone(value: Any, n: int) -> np.ndarray:
     return np.array(np.broadcast_to(np.asarray(value, dtype=float), (n, 3)))
 
 
-class CascadeController(Controller):
+class CascadeController(NominalModel, Controller):
     """Base of the cascaded baselines: :meth:`compute` and :meth:`commit` of the cascade.
 
     A subclass gives :meth:`position_law` (``E_ddot_des``), :meth:`attitude_law` (``alpha``),
@@ -98,18 +96,8 @@ class CascadeController(Controller):
     """
 
     def __init__(self, context: ControllerContext, settings: CascadeSettings) -> None:
-        n = context.n_drones
-        self.context, self.n_drones, self.settings = context, n, settings
-        self.topology, self.funnel = context.topology, context.funnel
-        topo = self.topology
-        self.formation = FormationCoupling(topo.coupling, topo.coupling_inv, settings.coupling)
-        self.mass = np.asarray(context.mass, dtype=float).reshape(n)
-        self.inertia = np.asarray(context.inertia, dtype=float).reshape(n, 3)
-        self.gravity, self.dt = float(context.gravity), float(context.dt)
-        self.lift = np.array([0.0, 0.0, self.gravity])
-        self.min_uz, self.max_tan = thrust_vector_bounds(  # (n,) N, and tan(max tilt)
-            settings.min_vertical_thrust, settings.max_tilt_deg, self.mass, self.gravity
-        )
+        self.settings = s = settings
+        self.adopt(context, s.coupling, s.min_vertical_thrust, s.max_tilt_deg)
         self.reset()
 
     def reset(self) -> None:

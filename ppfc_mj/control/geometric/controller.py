@@ -37,12 +37,12 @@ from ppfc_mj.control.base import (
     ControllerContext,
     Desired,
     Measurement,
+    NominalModel,
     register_controller,
 )
 from ppfc_mj.control.geometric.params import GeometricGains
 from ppfc_mj.control.laws.attitude import euler_rates_to_body
 from ppfc_mj.control.laws.command_filter import CommandFilter, stability_limit
-from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.laws.funnel import funnel_value
 from ppfc_mj.control.laws.geometric import (
     body_columns,
@@ -52,7 +52,7 @@ from ppfc_mj.control.laws.geometric import (
     geometric_moment,
     thrust_along_body_z,
 )
-from ppfc_mj.control.laws.position import limit_thrust_vector, thrust_vector_bounds, virtual_input
+from ppfc_mj.control.laws.position import limit_thrust_vector, virtual_input
 from ppfc_mj.rotation import rotation_to_euler
 
 __all__ = ["GeometricController", "GeometricGains", "TELEMETRY"]
@@ -75,7 +75,7 @@ def _euler_of(frame: tuple) -> np.ndarray:
 
 
 @register_controller("geometric")
-class GeometricController(Controller):
+class GeometricController(NominalModel, Controller):
     """Lee et al.'s geometric tracking controller for ``n`` drones on the formation error.
 
     Args:
@@ -88,21 +88,11 @@ class GeometricController(Controller):
     telemetry_widths = {name: 3 for name in TELEMETRY}
 
     def __init__(self, context: ControllerContext, params: GeometricGains) -> None:
-        n = context.n_drones
-        self.context, self.n_drones, self.params = context, n, params
-        self.topology, self.funnel = context.topology, context.funnel
-        topo = self.topology
-        self.formation = FormationCoupling(topo.coupling, topo.coupling_inv, params.coupling)
-        self.mass = np.asarray(context.mass, dtype=float).reshape(n)
-        self.inertia = np.asarray(context.inertia, dtype=float).reshape(n, 3)
-        self.gravity, self.dt = float(context.gravity), float(context.dt)
+        n, self.params = context.n_drones, params
+        self.adopt(context, params.coupling, params.min_vertical_thrust, params.max_tilt_deg)
         self.kx, self.kv, self.kr, self.komega = (
             np.broadcast_to(np.asarray(getattr(params, k), dtype=float), (n, 3)).copy()
             for k in ("kx", "kv", "kr", "komega")
-        )
-        self.lift = np.array([0.0, 0.0, self.gravity])
-        self.min_uz, self.max_tan = thrust_vector_bounds(  # (n,) N, and tan(max tilt)
-            params.min_vertical_thrust, params.max_tilt_deg, self.mass, self.gravity
         )
         limit = stability_limit(params.filter_damping)
         if params.filter_frequency * self.dt >= limit:

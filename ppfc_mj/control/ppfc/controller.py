@@ -31,6 +31,7 @@ from ppfc_mj.control.base import (
     ControllerContext,
     Desired,
     Measurement,
+    NominalModel,
     register_controller,
 )
 from ppfc_mj.control.laws.attitude import (
@@ -42,7 +43,6 @@ from ppfc_mj.control.laws.attitude import (
     rigid_body_torque,
 )
 from ppfc_mj.control.laws.command_filter import CommandFilter
-from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.laws.funnel import funnel_rates, funnel_value, transform_error
 from ppfc_mj.control.laws.network import RBFNetwork
 from ppfc_mj.control.laws.observer import DisturbanceObserver, thrust_accel, torque_accel
@@ -53,7 +53,6 @@ from ppfc_mj.control.laws.position import (
     limit_thrust_vector,
     literal_accel_demand,
     sliding_variable,
-    thrust_vector_bounds,
     virtual_input,
 )
 from ppfc_mj.control.ppfc.params import NetworkParams, PPFCGains
@@ -83,7 +82,7 @@ class Telemetry:
 
 
 @register_controller("ppfc")
-class PPFController(Controller):
+class PPFController(NominalModel, Controller):
     """The paper's controller for ``n`` drones.
 
     Args:
@@ -95,26 +94,10 @@ class PPFController(Controller):
     telemetry_widths = {f.name: 3 for f in fields(Telemetry)}
 
     def __init__(self, context: ControllerContext, params: PPFCGains) -> None:
-        n = context.n_drones
-        self.context = context
-        self.n_drones = n
-        self.topology = context.topology
-        self.funnel = context.funnel
-        self.gains = params
-        self.mass = np.asarray(context.mass, dtype=float).reshape(n)
-        self.inertia = np.asarray(context.inertia, dtype=float).reshape(n, 3)
-        self.gravity = float(context.gravity)
-        self.dt = float(context.dt)
-        self.formation = FormationCoupling(
-            self.topology.coupling, self.topology.coupling_inv, params.coupling
-        )
-        g = params
+        g = self.gains = params
+        self.adopt(context, g.coupling, g.min_vertical_thrust, g.max_tilt_deg)  # lift = -f1
         self.kp1, self.kp2 = np.asarray(g.kp1, float), np.asarray(g.kp2, float)
         self.ka1, self.ka2 = np.asarray(g.ka1, float), np.asarray(g.ka2, float)
-        self.lift = np.array([0.0, 0.0, self.gravity])  # -f1
-        self.min_uz, self.max_tan = thrust_vector_bounds(  # (n,) N, and tan(max tilt)
-            g.min_vertical_thrust, g.max_tilt_deg, self.mass, self.gravity
-        )
         self.reset()
 
     @classmethod
