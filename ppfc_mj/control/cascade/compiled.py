@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from enum import IntEnum
 from typing import Any
 
+from ppfc_mj.control.base import CompiledController, required_telemetry_fields
 from ppfc_mj.control.laws.attitude import rigid_body_torque
 from ppfc_mj.control.laws.cascade import projected_thrust
 from ppfc_mj.control.laws.command_filter import filter_step
@@ -45,6 +46,8 @@ __all__ = [
     "couple",
     "wrench_from_demand",
     "body_torque",
+    "no_state",
+    "compiled_controller",
 ]
 
 
@@ -229,3 +232,25 @@ def body_torque(euler, rate, wrench, cf, ci):
             alpha[i, 0], alpha[i, 1], alpha[i, 2], euler[i, 0], euler[i, 1], rate[i, 0],
             rate[i, 1], rate[i, 2], inertia[i, 0], inertia[i, 1], inertia[i, 2],
         )  # fmt: skip
+
+
+@compiled_part
+def no_state(applied, rot, cf, ci):
+    """``commit`` of a baseline without states to advance (SMC, geometric)."""
+    return
+
+
+def compiled_controller(
+    fields: Any, pack: Any, compute: Any, commit: Any = no_state, **own: Any
+) -> CompiledController:
+    """A cascade-layout baseline's :class:`CompiledController`: its ``pack``, ``compute`` and
+    ``commit``, the required telemetry and its ``own`` series (name -> field of ``fields``),
+    the cascade's breach flags and coupled accelerations."""
+    return CompiledController(
+        pack=pack,
+        compute=compute,
+        commit=commit,
+        telemetry=required_telemetry_fields(fields, **own),
+        breach=IntField.BREACH,
+        coupled=fields.COUPLED,
+    )

@@ -10,7 +10,6 @@ LU here, dense ``H`` and ``H^-1`` there; :mod:`ppfc_mj.control.laws.coupling`). 
 
 from __future__ import annotations
 
-from ppfc_mj.control.base import CompiledController, required_telemetry_fields
 from ppfc_mj.control.cascade import compiled as cascade
 from ppfc_mj.control.cascade.compiled import IntField, IntParam, Param
 from ppfc_mj.control.laws.attitude import euler_rates_to_body
@@ -120,20 +119,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
     qp[IntParam.STARTED] = 1
 
 
-@compiled_part
-def commit(applied, rot, cf, ci):
-    """:meth:`GeometricController.commit`: no state to advance."""
-    return
+commit = cascade.no_state  # nothing to advance
 
 
-COMPILED = CompiledController(
-    pack=pack,
-    compute=compute,
-    commit=commit,
-    telemetry=required_telemetry_fields(
-        Field,
-        attitude_error=Field.ATTITUDE_ERROR,
-    ),
-    breach=IntField.BREACH,
-    coupled=Field.COUPLED,
-)
+COMPILED = cascade.compiled_controller(Field, pack, compute, attitude_error=Field.ATTITUDE_ERROR)

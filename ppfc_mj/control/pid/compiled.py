@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from ppfc_mj.control.base import CompiledController, required_telemetry_fields
 from ppfc_mj.control.cascade import compiled as cascade
 from ppfc_mj.control.cascade.compiled import IntField, IntParam, Param
 from ppfc_mj.control.laws.attitude import wrap_angle
@@ -82,14 +81,4 @@ def commit(applied, rot, cf, ci):
                                            rate_limit[i, k])  # fmt: skip
 
 
-COMPILED = CompiledController(
-    pack=pack,
-    compute=compute,
-    commit=commit,
-    telemetry=required_telemetry_fields(
-        Field,
-        integral=Field.INTEGRAL,
-    ),
-    breach=IntField.BREACH,
-    coupled=Field.COUPLED,
-)
+COMPILED = cascade.compiled_controller(Field, pack, compute, commit, integral=Field.INTEGRAL)

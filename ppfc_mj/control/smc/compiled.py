@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from ppfc_mj.control.base import CompiledController, required_telemetry_fields
 from ppfc_mj.control.cascade import compiled as cascade
 from ppfc_mj.control.cascade.compiled import IntField, IntParam
 from ppfc_mj.control.laws.attitude import wrap_angle
@@ -65,20 +64,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
     cascade.body_torque(euler, rate, wrench, cf, ci)
 
 
-@compiled_part
-def commit(applied, rot, cf, ci):
-    """:meth:`SMCController.commit`: nothing to advance."""
-    return
+commit = cascade.no_state  # nothing to advance
 
 
-COMPILED = CompiledController(
-    pack=pack,
-    compute=compute,
-    commit=commit,
-    telemetry=required_telemetry_fields(
-        Field,
-        sliding=Field.SLIDING,
-    ),
-    breach=IntField.BREACH,
-    coupled=Field.COUPLED,
-)
+COMPILED = cascade.compiled_controller(Field, pack, compute, sliding=Field.SLIDING)
