@@ -16,6 +16,7 @@ from types import SimpleNamespace
 import pytest
 
 from ppfc_mj import bench
+from ppfc_mj.bench import measure as measured
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,11 +37,13 @@ def fake(monkeypatch, tmp_path):
             SimpleNamespace(status="completed", steps=n_steps),
         )
 
-    monkeypatch.setattr(bench, "_measure", measure)
-    monkeypatch.setattr(bench, "_end_to_end", lambda path, repeat, overrides=(): {
+    monkeypatch.setattr(measured, "_measure", measure)
+    monkeypatch.setattr(measured, "_end_to_end", lambda path, repeat, overrides=(): {
         "scenario": str(path), "wall_s": 2.0, "first_wall_s": 2.1, "exit_code": 1})  # fmt: skip
     monkeypatch.setattr(
-        bench, "_kernel_compile_s", lambda path, overrides=(): {"cold_s": 1.0, "warm_s": 0.1}
+        measured,
+        "_kernel_compile_s",
+        lambda path, overrides=(): {"cold_s": 1.0, "warm_s": 0.1},
     )
     return state
 

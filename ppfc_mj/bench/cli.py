@@ -1,0 +1,115 @@
+"""The arguments of ``ppfc-mj bench`` and ``python benchmarks/bench_speed.py``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from ppfc_mj.bench.measure import DEFAULT_STEPS, run_benchmark
+from ppfc_mj.bench.report import _HEADER, _format_row, print_report
+
+EXIT_MEASURED, EXIT_MISSED = 0, 1
+
+COMMAND = "bench"
+HELP = "measure the closed loop against bare mj_step (N = 4, 16, 64 drones)"
+DESCRIPTION = (
+    "Speed benchmark (ppfc_mj.bench): bare mj_step, the closed loop and the closed loop with "
+    "the recording, per physics step, for both rotor routes on generated grids of paper drones; "
+    "then paper.yaml's 40 s run, `ppfc-mj run scenarios/paper.yaml` end to end and the kernel's "
+    "compile time (skipped by --quick). Prints a table and the speed targets, each naming what "
+    "is measured against what limit; writes the report as JSON where --json says."
+)
+EPILOG = (
+    "Exit status: 0 after measuring, whatever the targets (a measurement, not a gate); with "
+    "--check, 1 when a measured target is missed; 2 a bad --controller. --controller K times "
+    "the closed loop of controller K (ppfc, another shipped kind, or module:Class) on the same "
+    "runs. Targets: closed/bare <= 2.5x at 4 drones and "
+    "<= 1.5x at 64 (--world: <= 3x at 4); recording <= +20 % of the closed loop on paper.yaml "
+    "(40 s); paper.yaml end to end <= 3 s."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) -> None:
+    where = "none, nothing is written" if default_json is None else str(default_json)
+    p.add_argument(
+        "--json", type=Path, default=default_json, metavar="FILE",
+        help=f"also write the report as JSON to FILE (default: {where})",
+    )  # fmt: skip
+    p.add_argument(
+        "--drones", type=int, nargs="+", default=[4, 16, 64],
+        help="drone counts (default 4 16 64; 256 and 1024 take minutes on the actuator route)",
+    )  # fmt: skip
+    p.add_argument("--routes", nargs="+", default=["actuators", "wrench"],
+                   choices=["actuators", "wrench"], help="rotor routes (default both)")  # fmt: skip
+    p.add_argument(
+        "--steps", type=int, default=None,
+        help="physics steps per row (default by drone count: "
+        + ", ".join(f"{n}: {k}" for n, k in DEFAULT_STEPS.items()) + ")",
+    )  # fmt: skip
+    p.add_argument("--repeat", type=int, default=3, help="alternate runs; the fastest counts")
+    p.add_argument(
+        "--controller", default="ppfc", metavar="KIND",
+        help="the controller of every closed loop: a shipped kind or module:Class (default ppfc)",
+    )  # fmt: skip
+    p.add_argument(
+        "--backend", default="numba", choices=["numba", "numpy"],
+        help="controller.backend of every run (default numba, the compiled step)",
+    )  # fmt: skip
+    p.add_argument(
+        "--world", action="store_true",
+        help="every row with every world effect on (wind, downwash, a fault, a lossy channel)",
+    )  # fmt: skip
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="skip the paper scenario, the end-to-end run and the compile time",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 when a measured target is missed (default: exit 0, a measurement)",
+    )
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Measure, print each row as it comes, then the rest; exit status per ``--check``."""
+    printed = []
+
+    def show(row: dict) -> None:
+        if not printed:
+            world = ", every world effect (--world)" if args.world else ""
+            print(f"closed loop: controller {args.controller}, backend {args.backend}{world}",
+                  flush=True)  # fmt: skip
+            print(_HEADER, flush=True)
+        printed.append(row)
+        print(_format_row(row), flush=True)
+
+    report = run_benchmark(
+        args.drones, args.routes, args.steps, quick=args.quick, repeat=args.repeat, on_row=show,
+        controller=args.controller, backend=args.backend, world=args.world,
+    )  # fmt: skip
+    print_report(report, rows=False)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    missed = [name for name, t in report["targets"].items() if not t["met"]]
+    if args.check:
+        if missed:
+            print(f"--check: {len(missed)} target(s) missed: {', '.join(missed)}; exit 1")
+            return EXIT_MISSED
+        print("--check: every measured target met; exit 0")
+        return EXIT_MEASURED
+    print(
+        f"exit 0: a measurement, not a gate ({len(missed)} target(s) missed; --check exits 1 "
+        "on a missed target)"
+    )
+    return EXIT_MEASURED
+
+
+def main(argv: Sequence[str] | None = None, default_json: Path | None = None) -> int:
+    p = argparse.ArgumentParser(description=DESCRIPTION, epilog=EPILOG)
+    add_arguments(p, default_json)
+    return run_from_args(p.parse_args(argv))
