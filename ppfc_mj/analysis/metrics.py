@@ -18,8 +18,10 @@ Definitions (also in ``docs/scenarios.md``):
 * ``observer_error_position``, ``observer_error_attitude``: max over the steady window of
   ``|D_hat - D|`` / max ``|D|``, ``D`` the composite disturbance the observer estimates
   (:func:`observer_target`).
+* the safety filter's and the obstacles' keys: :mod:`ppfc_mj.analysis.filtering`.
 * ``safe``: completed, minimum distance *above* the safety distance (the paper's ``d_ij > d``:
-  a minimum exactly at ``d`` is unsafe), no contact, no funnel breach.
+  a minimum exactly at ``d`` is unsafe), no contact, no funnel breach; every obstacle's
+  clearance above ``safety.obstacle_clearance`` and no drone touching one.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ppfc_mj.analysis.certificate import certify, model_mismatch
+from ppfc_mj.analysis.filtering import filter_summary, obstacle_summary
 from ppfc_mj.provenance import VERSION, versions
 from ppfc_mj.sim.result import RunResult
 
@@ -74,7 +77,13 @@ def summarize(result: RunResult) -> dict[str, Any]:
     min_d, min_pair, min_t = closest if closest is not None else (None, None, None)
     iota = np.abs(result.iota)
     cert = certify(result.spec)
-    nothing_unsafe = not breaches and not contacts and (min_d is None or min_d > s.safety.distance)
+    obstacles = obstacle_summary(result)
+    clear = obstacles["obstacle_clearance_min_m"]
+    nothing_unsafe = (
+        not breaches and not contacts and (min_d is None or min_d > s.safety.distance)
+        and not obstacles["obstacle_contacts"]
+        and (clear is None or clear > s.safety.obstacle_clearance)
+    )  # fmt: skip
     safe: bool | None
     if result.status == "completed":
         safe = nothing_unsafe
@@ -123,6 +132,8 @@ def summarize(result: RunResult) -> dict[str, Any]:
             "position_ms2": _largest(result, "network_position"),
             "attitude_rads2": _largest(result, "network_attitude"),
         },
+        **filter_summary(result),
+        **obstacles,
         "safe": safe,
         "a_priori_certificate": cert.to_dict(),
         "events": [e.to_dict() for e in result.events],

@@ -46,10 +46,20 @@ def why_unsafe(summary: Mapping[str, Any]) -> list[str]:
             f"minimum distance {d:.4f} m between drone{i} and drone{j} at "
             f"t = {summary['min_distance_time_s']:.3f} s is {where} the safety distance {limit:g} m"
         )
+    clear = summary.get("obstacle_clearance_min_m")
+    if clear is not None and clear <= summary["obstacle_clearance_limit_m"]:
+        k = summary["obstacle_clearance_m"].index(clear)
+        reasons.append(
+            f"clearance {clear:.4f} m of drone{summary['obstacle_clearance_drone'][k]} to "
+            f"obstacle{k} at t = {summary['obstacle_clearance_time_s'][k]:.3f} s is not above "
+            f"{summary['obstacle_clearance_limit_m']:g} m"
+        )
     for e in summary["events"]:
         if e["kind"] == "contact":
             i, j = e["drones"]
             reasons.append(f"contact between drone{i} and drone{j} at t = {e['time_s']:.3f} s")
+        elif e["kind"] == "obstacle_contact":
+            reasons.append(f"{e['detail']} at t = {e['time_s']:.3f} s")
         elif e["kind"] == "funnel_breach":
             who = f"drone{e['drones'][0]} axis {e['axis']}"
             reasons.append(

@@ -28,6 +28,7 @@ from ppfc_mj.build.checks import (
     check_reference,
     initial_formation_error,
 )
+from ppfc_mj.build.safety import obstacles_of, safety_params
 from ppfc_mj.control.base import (
     REQUIRED_TELEMETRY,
     Controller,
@@ -45,6 +46,7 @@ from ppfc_mj.world.comm import ChannelSpec
 from ppfc_mj.world.effects import RunFacts, TruthEffect, build_effects
 from ppfc_mj.world.effects.downwash import Downwash
 from ppfc_mj.world.faults import RotorFault
+from ppfc_mj.world.obstacles import Obstacle
 from ppfc_mj.world.platform import Platform
 from ppfc_mj.world.sensors import SensorModel, sensor_kinds
 from ppfc_mj.world.state import InitialState
@@ -92,6 +94,12 @@ class RunSpec:
     channel: ChannelSpec | None = None  # the drones' channel (distributed coupling only)
     faults: tuple[RotorFault, ...] = ()  # rotor faults, in the order they take effect
     downwash: Downwash | None = None  # truth.downwash (None: off)
+    obstacles: tuple[Obstacle, ...] = ()  # static obstacles in the arena
+
+    @property
+    def filtered(self) -> bool:
+        """Whether the run has the safety filter (``safety_filter.kind: cbf``)."""
+        return self.controller_context.safety is not None
 
     @property
     def n_drones(self) -> int:
@@ -165,8 +173,10 @@ def build(s: Scenario) -> RunSpec:
     n, believed = len(mass), s.controller.model  # what the controller believes (default: truth)
     nominal_mass = mass if believed.mass is None else np.full_like(mass, believed.mass)
     nominal_inertia = inertia if believed.inertia is None else np.tile(believed.inertia, (n, 1))
+    obstacles = obstacles_of(s)
     context = ControllerContext(topo, fun, nominal_mass, nominal_inertia, ph.gravity,
-                                1.0 / ph.control_rate)  # fmt: skip
+                                1.0 / ph.control_rate,
+                                safety_params(s, platforms, obstacles))  # fmt: skip
     channel = None
     if coupling == "distributed":  # perfect without a communication block
         loss = s.communication.loss if s.communication is not None else 0.0
@@ -196,6 +206,7 @@ def build(s: Scenario) -> RunSpec:
         channel=channel,
         faults=_faults(s, platforms, timing),
         downwash=downwash,
+        obstacles=obstacles,
     )
 
 

@@ -30,7 +30,8 @@ import numpy as np
 
 from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.laws.funnel import Funnel
-from ppfc_mj.control.laws.position import thrust_vector_bounds
+from ppfc_mj.control.laws.position import limit_thrust_vector, thrust_vector_bounds
+from ppfc_mj.control.safety import SAFETY_SERIES, SafetyFilter, SafetyParams
 from ppfc_mj.control.topology import Topology
 from ppfc_mj.errors import PpfcError
 from ppfc_mj.registry import Registry
@@ -50,6 +51,8 @@ __all__ = [
     "ControllerLookupError",
     "REQUIRED_TELEMETRY",
     "required_telemetry_fields",
+    "logged_telemetry",
+    "logged_values",
 ]
 
 REQUIRED_TELEMETRY = ("formation_error", "funnel", "iota", "euler_desired", "euler_command")
@@ -115,6 +118,7 @@ class ControllerContext:
         funnel: the prescribed performance funnel of the formation error.
         mass: ``(n,)`` nominal masses, kg; inertia: ``(n, 3)`` nominal principal inertias.
         gravity: m/s^2; dt: control period, s.
+        safety: the safety filter's parameters (``safety_filter.kind: cbf``), or ``None``.
     """
 
     topology: Topology
@@ -123,6 +127,7 @@ class ControllerContext:
     inertia: np.ndarray
     gravity: float
     dt: float
+    safety: SafetyParams | None = None
 
     @property
     def n_drones(self) -> int:
@@ -157,6 +162,25 @@ class NominalModel:
         self.min_uz, self.max_tan = thrust_vector_bounds(
             min_vertical_thrust, max_tilt_deg, self.mass, self.gravity
         )
+        self.safety = None if context.safety is None else self.safety_buffers()
+
+    def safety_buffers(self) -> SafetyFilter:
+        """The safety filter's buffers (those of a run without it where the context has none)."""
+        return SafetyFilter(self.context.safety, self.mass, self.min_uz, self.max_tan,
+                            self.gravity)  # fmt: skip
+
+    def safe_thrust_vector(
+        self, ux: np.ndarray, uy: np.ndarray, uz: np.ndarray, meas: Measurement
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The flyable thrust vector ``u`` ``(n,)`` x3 through the safety filter (where the run
+        has it) and limited again where it changed: ``(u_x, u_y, u_z, du_z)``, ``du_z`` the
+        filter's change of the vertical part (N; the PPF thrust adds it to its raw ``u_z``)."""
+        if self.safety is None:
+            return ux, uy, uz, np.zeros_like(uz)
+        dx, dy, dz = self.safety.apply(ux, uy, uz, meas.position, meas.velocity)
+        acted = (dx != 0.0) | (dy != 0.0) | (dz != 0.0)
+        lx, ly, lz = limit_thrust_vector(ux + dx, uy + dy, uz + dz, self.min_uz, self.max_tan)
+        return np.where(acted, lx, ux), np.where(acted, ly, uy), np.where(acted, lz, uz), dz
 
 
 @dataclass(frozen=True)
@@ -178,6 +202,9 @@ class CompiledController:
         coupled: the float field holding the ``(n, 3)`` coupled acceleration ``X_tilde_ddot``
             of the last step, which the channel sends as ``a_i`` (:mod:`ppfc_mj.world.comm`);
             ``None``: the controller sends zeros.
+        safety: the layout's ``SAFE_PAR`` field, the first of the safety filter's
+            (:data:`~ppfc_mj.control.safety.SAFETY_FIELDS`), whose series a filtered run logs;
+            ``None``: the step has no filter.
     """
 
     pack: Callable[[Any], Any]
@@ -186,6 +213,16 @@ class CompiledController:
     telemetry: Mapping[str, IntEnum]
     breach: IntEnum
     coupled: IntEnum | None = None
+    safety: IntEnum | None = None
+
+    def logged(self, filtered: bool) -> dict[str, IntEnum]:
+        """Series name -> field of what a run logs: :attr:`telemetry`, and the filter's series
+        where the run is ``filtered``."""
+        out = dict(self.telemetry)
+        if filtered and self.safety is not None:
+            fields = type(self.safety)
+            out.update({name: fields[name.upper()] for name in SAFETY_SERIES})
+        return out
 
 
 class Controller(ABC):
@@ -340,6 +377,23 @@ def _is_controller(value: Any) -> bool:
 def _import_failed(kind: str, module_name: str, exc: BaseException) -> str:
     first = (str(exc).strip().splitlines() or [""])[0]
     return f"{kind}: importing module '{module_name}' raised {type(exc).__name__}: {first}"
+
+
+def logged_telemetry(controller: Controller) -> dict[str, int]:
+    """Series name -> values per drone of what ``controller`` logs: its class's
+    :attr:`Controller.telemetry_widths`, and the safety filter's series where it has the
+    filter (``controller.safety``, :class:`NominalModel`)."""
+    widths = dict(type(controller).telemetry_widths)
+    if getattr(controller, "safety", None) is not None:
+        widths.update({name: 1 for name in SAFETY_SERIES})
+    return widths
+
+
+def logged_values(controller: Controller) -> Mapping[str, np.ndarray]:
+    """The values of :func:`logged_telemetry` now."""
+    sf = getattr(controller, "safety", None)
+    values = controller.telemetry()
+    return values if sf is None else {**values, **sf.telemetry()}
 
 
 def has_compiled_step(cls: type[Controller]) -> bool:

@@ -12,6 +12,7 @@ from functools import partial
 import numpy as np
 from mujoco import mj_step
 
+from ppfc_mj.control.base import logged_telemetry
 from ppfc_mj.jitkit import Layout, external
 from ppfc_mj.sim.kernel import BLOCK_START, N_FPAR, N_PAR, ROW, Field, IntField, kernel_for
 from ppfc_mj.sim.neighbours import table_size, uses_grid
@@ -43,7 +44,8 @@ class CompiledBackend:
             )
         n, tm, watch = spec.n_drones, spec.timing, parts.watch
         self.pairs, p, grid = watch.pairs, len(watch.pairs), uses_grid(n)
-        widths = type(parts.controller).telemetry_widths
+        widths = logged_telemetry(parts.controller)
+        telemetry = compiled.logged(getattr(parts.controller, "safety", None) is not None)
         shapes = series_shapes(n, widths, spec.world_series)
         self._shapes = shapes
         ins = Inputs.shapes(spec, plant.truth)
@@ -109,7 +111,7 @@ class CompiledBackend:
             IntField.NEW_BREACH: n3,
             IntField.LOG_COLS: (len(PLANT_SERIES),),
             IntField.WORLD_COLS: (len(WORLD_SERIES),),
-            IntField.TEL: (len(compiled.telemetry), 2),
+            IntField.TEL: (len(telemetry), 2),
             IntField.WARN_IDS: (len(DIVERGENCE_WARNINGS),),
             IntField.EXT: (7, 3),
             IntField.PARTNER: (n,),
@@ -194,7 +196,7 @@ class CompiledBackend:
         b.iv(IntField.LOG_COLS)[:] = [cols[k] for k in PLANT_SERIES]
         b.iv(IntField.WORLD_COLS)[:] = [cols.get(k, -1) for k in WORLD_SERIES]  # -1: not logged
         self.controller_buffers = compiled.pack(parts.controller)
-        for k, (name, field) in enumerate(compiled.telemetry.items()):
+        for k, (name, field) in enumerate(telemetry.items()):
             if self.controller_buffers.fv(field).size != int(np.prod(shapes[name])):
                 raise RuntimeError(f"telemetry field {name} does not have {shapes[name]} values")
             b.iv(IntField.TEL)[k] = [int(field), cols[name]]

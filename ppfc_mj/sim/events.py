@@ -8,7 +8,7 @@ import numpy as np
 
 from ppfc_mj.sim.result import SafetyEvent
 
-__all__ = ["breach_events", "contact_events", "Code", "AXES"]
+__all__ = ["breach_events", "contact_events", "obstacle_events", "Code", "AXES"]
 
 AXES = "xyz"
 
@@ -32,6 +32,18 @@ def contact_events(
         if (i, j) not in in_contact:
             in_contact.add((i, j))
             events.append(SafetyEvent("contact", t, (i, j), detail=f"drone{i} and drone{j} touch"))
+    return events
+
+
+def obstacle_events(pairs: np.ndarray, seen: set[tuple[int, int]], t: float) -> list[SafetyEvent]:
+    """One ``obstacle_contact`` event per ``(drone, obstacle)`` pair touching at ``t`` for the
+    first time (``seen`` updated); the obstacle's index is the event's value."""
+    events = []
+    for i, k in map(tuple, pairs.tolist()):
+        if (i, k) not in seen:
+            seen.add((i, k))
+            events.append(SafetyEvent("obstacle_contact", t, (i,), value=float(k),
+                                      detail=f"drone{i} touches obstacle{k}"))  # fmt: skip
     return events
 
 

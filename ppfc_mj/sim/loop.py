@@ -24,11 +24,12 @@ import numpy as np
 from mujoco import MjData
 
 from ppfc_mj.build import RunSpec
-from ppfc_mj.sim.events import Code, breach_events, contact_events
+from ppfc_mj.sim.events import Code, breach_events, contact_events, obstacle_events
 from ppfc_mj.sim.neighbours import fold_watched
 from ppfc_mj.sim.parts import make_parts
 from ppfc_mj.sim.result import RunResult, SafetyEvent
 from ppfc_mj.world.faults import RotorFault
+from ppfc_mj.world.obstacles import obstacle_contacts
 
 __all__ = ["run"]
 
@@ -68,6 +69,8 @@ def run(
     stop_on_breach = spec.scenario.controller.on_breach == "stop"
     events: list[SafetyEvent] = []
     in_contact: set[tuple[int, int]] = set()
+    touching: set[tuple[int, int]] = set()  # (drone, obstacle)
+    obstacles = parts.scene.geom_obstacle if spec.obstacles else None
     status, reason, error = "completed", "", ""
     bar = _progress_bar(n_steps, spec.scenario.name) if progress else None
     block = max(1, n_steps // 100)
@@ -115,6 +118,9 @@ def run(
             advance()
             if data.ncon:  # found by this mj_step on the configuration it started from: time t
                 events.extend(contact_events(plant.drone_contacts(), in_contact, step * dt))
+                if obstacles is not None:
+                    pairs = obstacle_contacts(data, parts.scene.geom_drone, obstacles)
+                    events.extend(obstacle_events(pairs, touching, step * dt))
             if track and step % block == 0:
                 if bar is not None:
                     bar.update(block)

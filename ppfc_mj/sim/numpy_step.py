@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ppfc_mj.control.base import Desired, Measurement
+from ppfc_mj.control.base import Desired, Measurement, logged_telemetry, logged_values
 from ppfc_mj.control.laws.composite import composite_arrays
 from ppfc_mj.reference.heading import slots
 from ppfc_mj.rotation import body_rates_to_euler_rates, euler_zyx_to_matrix
@@ -50,7 +50,7 @@ class NumpyStep:
         spec = parts.spec
         self.parts, self.inputs = parts, Inputs(spec, parts.plant.truth, rng)
         n, rows = spec.n_drones, spec.timing.n_rows
-        shapes = series_shapes(n, type(parts.controller).telemetry_widths, spec.world_series)
+        shapes = series_shapes(n, logged_telemetry(parts.controller), spec.world_series)
         self.series_buffers = {
             name: np.full((rows, *shape), np.nan) for name, shape in shapes.items()
         }
@@ -188,6 +188,6 @@ class NumpyStep:
         out["nearest_partner"][row, :, 0] = self.partner
         for name in p.spec.world_series:  # the world's effects' values (Plant.world)
             out[name][row] = plant.world[name]
-        for name, value in p.controller.telemetry().items():
+        for name, value in logged_values(p.controller).items():
             out[name][row] = value
         self.rows += 1

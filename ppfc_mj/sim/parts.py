@@ -49,6 +49,7 @@ def make_scene(spec: RunSpec) -> Scene:
         gravity=ph.gravity,
         floor_collisions=ph.floor_collisions,
         rotor_route=ph.rotor_route,
+        obstacles=spec.obstacles,
     )
 
 

@@ -46,6 +46,7 @@ import numpy as np
 from ppfc_mj._resources import models_dir
 from ppfc_mj.errors import ScenarioError
 from ppfc_mj.rotation import euler_zyx_to_quat_wxyz
+from ppfc_mj.world.obstacles import Obstacle, add_obstacles, obstacle_geoms
 from ppfc_mj.world.platform import HULL_HALF_HEIGHT_M, Platform
 from ppfc_mj.world.rotors import clamp, lagged_force, rotor_output
 from ppfc_mj.world.state import InitialState
@@ -328,6 +329,7 @@ def build_scene(
     gravity: float = 9.8,
     floor_collisions: bool = False,
     rotor_route: str = "actuators",
+    obstacles: Sequence[Obstacle] = (),
 ) -> Scene:
     """Compose one quadrotor per platform into the arena and compile it.
 
@@ -340,6 +342,7 @@ def build_scene(
             each other.
         rotor_route: how rotor thrusts reach the bodies: ``"actuators"`` (site motors) or
             ``"wrench"`` (the same forces as external wrenches; no actuators in the model).
+        obstacles: static obstacles in the arena (:mod:`ppfc_mj.world.obstacles`).
 
     Raises:
         ScenarioError: a ``ValueError`` naming the bad argument, before MuJoCo sees anything.
@@ -349,11 +352,8 @@ def build_scene(
     if len(platforms) < 1:
         raise ScenarioError(None, "platforms", "need at least one drone")
     if len(platforms) != len(initial):
-        raise ScenarioError(
-            None,
-            "initial",
-            f"{len(initial)} initial states for {len(platforms)} platforms",
-        )
+        raise ScenarioError(None, "initial", f"{len(initial)} initial states for "
+                            f"{len(platforms)} platforms")  # fmt: skip
     for i, p in enumerate(platforms):
         if not isinstance(p, Platform):
             raise ScenarioError(None, f"platforms[{i}]", f"not a Platform: {type(p).__name__}")
@@ -365,12 +365,10 @@ def build_scene(
     if not math.isfinite(gravity):
         raise ScenarioError(None, "gravity", f"must be finite, got {gravity}")
     if rotor_route not in ROTOR_ROUTES:
-        raise ScenarioError(
-            None, "rotor_route", f"unknown route '{rotor_route}'; known: {list(ROTOR_ROUTES)}"
-        )
+        raise ScenarioError(None, "rotor_route", f"unknown route '{rotor_route}'; known: "
+                            f"{list(ROTOR_ROUTES)}")  # fmt: skip
 
-    models = models_dir()
-    arena = mujoco.MjSpec.from_file(str(models / "arena.xml"))
+    arena, models = mujoco.MjSpec.from_file(str(models_dir() / "arena.xml")), models_dir()
     arena.copy_during_attach = True
     arena.option.timestep = timestep
     arena.option.gravity = [0.0, 0.0, -gravity]
@@ -386,8 +384,10 @@ def build_scene(
         # the parent grows steeply with N (30 s at 256 drones in mujoco 4.0.1; 0.3 s this way).
         frame.attach_body(drone.base, f"drone{i}/", "")
     _add_initial_key(arena, platforms, initial, gravity, with_ctrl=rotor_route == "actuators")
-    model = arena.compile()
-    return Scene(arena, model, platforms, initial)
+    add_obstacles(arena, tuple(obstacles), _DRONE_BIT)
+    scene = Scene(arena, arena.compile(), platforms, initial)
+    scene.geom_obstacle = obstacle_geoms(scene.model, len(obstacles))  # -1: not an obstacle
+    return scene
 
 
 class _DroneTemplate:

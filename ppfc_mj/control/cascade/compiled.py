@@ -32,6 +32,7 @@ from ppfc_mj.control.laws.coupling import (
 )
 from ppfc_mj.control.laws.funnel import funnel_value
 from ppfc_mj.control.laws.position import desired_roll_pitch, limit_thrust_vector, virtual_input
+from ppfc_mj.control.safety.compiled import filter_on, safe_change
 from ppfc_mj.jitkit import Layout, fv1, fv2, iv1, iv2
 from ppfc_mj.lawkit import compiled_part
 
@@ -48,6 +49,7 @@ __all__ = [
     "body_torque",
     "no_state",
     "compiled_controller",
+    "safe_flyable",
 ]
 
 
@@ -72,6 +74,8 @@ class Field(IntEnum):
     E_DDOT, COUPLED, Y = range(17, 20)
     FILT_VALUE, FILT_RATE, FILT_ACCEL, EULER_COMMAND, EULER_DESIRED = range(20, 25)
     RATE_D, ACCEL_D, ALPHA = range(25, 28)
+    SAFE_PAR, SAFE_DRONES, SAFE_OBSTACLES, SAFE_ROWS, SAFE_LAM, SAFE_WORK = range(28, 34)
+    FILTER_CORRECTION, FILTER_ACTIVE, BARRIER_MIN, FILTER_STATUS, FILTER_SOURCE = range(34, 39)
 
 
 class IntField(IntEnum):
@@ -107,6 +111,7 @@ def pack(
     distributed = ctrl.formation.distributed
     coupling = SparseCoupling.of(ctrl.topology.coupling, distributed)
     coupling_floats, coupling_ints = coupling.shapes(fields, IntField)
+    safety = ctrl.safety_buffers()
     floats = {field: (n, 3) for field in fields}
     floats.update(
         {
@@ -117,6 +122,7 @@ def pack(
             fields.FILT_VALUE: (n, filter_width),
             fields.FILT_RATE: (n, filter_width),
             fields.FILT_ACCEL: (n, filter_width),
+            **safety.shapes(fields),
         }
     )
     ints = {IntField.PAR: (len(IntParam),), IntField.BREACH: (n, 3), **coupling_ints}
@@ -138,6 +144,7 @@ def pack(
     ):
         b.fv(field)[...] = value
     coupling.fill(b, fields, IntField)
+    safety.fill(b, fields)
     return b
 
 
@@ -185,9 +192,23 @@ def couple(received, cf, ci):
 
 
 @compiled_part
-def wrench_from_demand(a_d, yaw_d, rot, received, wrench, cf, ci):
+def safe_flyable(i, ux, uy, uz, mass, min_uz, max_tan, pos, vel, cf, ci):
+    """Drone ``i``'s flyable thrust vector through the safety filter where the run has it
+    (:mod:`ppfc_mj.control.safety`), limited again where the filter changed it."""
+    if not filter_on(cf, ci, Field.SAFE_PAR):
+        return ux, uy, uz
+    dx, dy, dz = safe_change(i, ux, uy, uz, mass, min_uz, max_tan, pos, vel, cf, ci,
+                             Field.SAFE_PAR)  # fmt: skip
+    if dx == 0.0 and dy == 0.0 and dz == 0.0:
+        return ux, uy, uz
+    return limit_thrust_vector(ux + dx, uy + dy, uz + dz, min_uz, max_tan)
+
+
+@compiled_part
+def wrench_from_demand(a_d, yaw_d, pos, vel, rot, received, wrench, cf, ci):
     """From ``E_ddot_des`` (``Field.E_DDOT``): ``H^-1 E_ddot_des`` (:func:`couple`), the
-    flyable thrust vector, ``U1 = u . R e3`` into ``wrench[:, 0]``, the roll/pitch command, the
+    flyable thrust vector (through the safety filter, :func:`safe_flyable`: the measured
+    ``pos``, ``vel``), ``U1 = u . R e3`` into ``wrench[:, 0]``, the roll/pitch command, the
     command filter, and the desired Euler angles, rates and accelerations the attitude law
     tracks."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
@@ -207,6 +228,7 @@ def wrench_from_demand(a_d, yaw_d, rot, received, wrench, cf, ci):
         uy = virtual_input(a_d[i, 1], coupled[i, 1], 0.0, 0.0, 0.0, m)
         uz = virtual_input(a_d[i, 2], coupled[i, 2], 0.0, 0.0, g, m)
         ux, uy, uz = limit_thrust_vector(ux, uy, uz, min_uz[i], max_tan)
+        ux, uy, uz = safe_flyable(i, ux, uy, uz, m, min_uz[i], max_tan, pos, vel, cf, ci)
         wrench[i, 0] = projected_thrust(ux, uy, uz, rot[i, 0, 2], rot[i, 1, 2], rot[i, 2, 2])
         phi_c, theta_c = desired_roll_pitch(ux, uy, uz, yaw_d[i, 0])
         command[i, 0], command[i, 1], command[i, 2] = phi_c, theta_c, yaw_d[i, 0]
@@ -253,4 +275,5 @@ def compiled_controller(
         telemetry=required_telemetry_fields(fields, **own),
         breach=IntField.BREACH,
         coupled=fields.COUPLED,
+        safety=fields.SAFE_PAR,
     )

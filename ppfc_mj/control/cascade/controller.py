@@ -146,6 +146,7 @@ class CascadeController(NominalModel, Controller):
         self.coupled_accel = coupled
         u = virtual_input(desired.accel, coupled, 0.0, 0.0, self.lift, self.mass[:, None])
         ux, uy, uz = limit_thrust_vector(u[:, 0], u[:, 1], u[:, 2], self.min_uz, self.max_tan)
+        ux, uy, uz, _ = self.safe_thrust_vector(ux, uy, uz, meas)
         z_axis = meas.rotation[:, :, 2]
         u1 = projected_thrust(ux, uy, uz, z_axis[:, 0], z_axis[:, 1], z_axis[:, 2])
         roll_pitch = np.stack(desired_roll_pitch(ux, uy, uz, desired.yaw), axis=1)

@@ -94,7 +94,8 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
         ux = virtual_input(a_d[i, 0], coupled[i, 0], 0.0, 0.0, 0.0, m)
         uy = virtual_input(a_d[i, 1], coupled[i, 1], 0.0, 0.0, 0.0, m)
         uz = virtual_input(a_d[i, 2], coupled[i, 2], 0.0, 0.0, g, m)
-        u = limit_thrust_vector(ux, uy, uz, min_uz[i], max_tan)
+        ux, uy, uz = limit_thrust_vector(ux, uy, uz, min_uz[i], max_tan)
+        u = cascade.safe_flyable(i, ux, uy, uz, m, min_uz[i], max_tan, pos, vel, cf, ci)
         r = body_columns(rot[i])
         wrench[i, 0] = thrust_along_body_z(u, r[2])
         for k in range(3):

@@ -146,7 +146,8 @@ class GeometricController(NominalModel, Controller):
         accel = self.formation.accel(formation_pd(err, err_dot, self.kx, self.kv), meas.received)
         self.coupled_accel = accel
         u = virtual_input(desired.accel, accel, 0.0, 0.0, self.lift, self.mass[:, None])
-        flyable = np.stack(limit_thrust_vector(*u.T, self.min_uz, self.max_tan), axis=1)
+        limited = limit_thrust_vector(*u.T, self.min_uz, self.max_tan)
+        flyable = np.stack(self.safe_thrust_vector(*limited, meas)[:3], axis=1)
         r = body_columns(meas.rotation)
         thrust = thrust_along_body_z(tuple(flyable.T), r[2])
         # Desired attitude of the filtered thrust direction, with its rates.

@@ -50,7 +50,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
         for k in range(3):
             e_ddot[i, k] = pid_accel_demand(err[i, k], err_dot[i, k], integral[i, k], kp[i, k],
                                             kd[i, k], ki[i, k])  # fmt: skip
-    cascade.wrench_from_demand(a_d, yaw_d, rot, received, wrench, cf, ci)
+    cascade.wrench_from_demand(a_d, yaw_d, pos, vel, rot, received, wrench, cf, ci)
     euler_d, rate_d = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.RATE_D, 3)
     angle_gain, rate_gain = fv2(cf, ci, Field.ANGLE_GAIN, 3), fv2(cf, ci, Field.RATE_GAIN, 3)
     rate_integral, state = fv2(cf, ci, Field.RATE_INTEGRAL, 3), fv2(cf, ci, Field.RATE_STATE, 3)

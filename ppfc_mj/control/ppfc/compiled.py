@@ -51,6 +51,7 @@ from ppfc_mj.control.laws.position import (
     sliding_variable,
     virtual_input,
 )
+from ppfc_mj.control.safety.compiled import filter_on, safe_change
 from ppfc_mj.jitkit import Layout, fv1, fv2, fv3, iv1, iv2
 from ppfc_mj.lawkit import compiled_part
 
@@ -85,6 +86,8 @@ class Field(IntEnum):
     W_POS, W_ATT, PHI_POS, PHI_ATT, NN_POS, NN_ATT = 34, 35, 36, 37, 38, 39
     FILT_VALUE, FILT_RATE, FILT_ACCEL, EULER_DESIRED, S_POS, S_ATT, F2 = range(40, 47)
     EULER_COMMAND, MIN_UZ, ATT_ACCEL, SEEN_EULER, SEEN_RATE = 47, 48, 49, 50, 51
+    SAFE_PAR, SAFE_DRONES, SAFE_OBSTACLES, SAFE_ROWS, SAFE_LAM, SAFE_WORK = range(52, 58)
+    FILTER_CORRECTION, FILTER_ACTIVE, BARRIER_MIN, FILTER_STATUS, FILTER_SOURCE = range(58, 63)
 
 
 class IntField(IntEnum):
@@ -101,6 +104,7 @@ def pack(ctrl) -> Layout:
     j = net.n_nodes
     coupling = SparseCoupling.of(ctrl.topology.coupling, g.coupling == "distributed")
     coupling_floats, coupling_ints = coupling.shapes(Field, IntField)
+    safety = ctrl.safety_buffers()
     n3 = (n, 3)
     floats = {field: n3 for field in Field}
     floats.update(
@@ -118,6 +122,7 @@ def pack(ctrl) -> Layout:
             Field.FILT_VALUE: (n, 2),
             Field.FILT_RATE: (n, 2),
             Field.FILT_ACCEL: (n, 2),
+            **safety.shapes(Field),
         }
     )
     ints = {
@@ -165,6 +170,7 @@ def pack(ctrl) -> Layout:
     ):
         b.fv(field)[...] = value
     coupling.fill(b, Field, IntField)
+    safety.fill(b, Field)
     return b
 
 
@@ -293,12 +299,20 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
     measured_yaw, rigid = qp[IntParam.MEASURED_YAW] != 0, qp[IntParam.RIGID] != 0
     accel = fv2(cf, ci, Field.ATT_ACCEL, 3)
     seen_euler, seen_rate = fv2(cf, ci, Field.SEEN_EULER, 3), fv2(cf, ci, Field.SEEN_RATE, 3)
+    safe = filter_on(cf, ci, Field.SAFE_PAR)
     for i in range(n):
         m = mass[i]
         ux = virtual_input(a_d[i, 0], coupled[i, 0] + direct[i, 0], nn_x[i, 0], d_x[i, 0], 0.0, m)
         uy = virtual_input(a_d[i, 1], coupled[i, 1] + direct[i, 1], nn_x[i, 1], d_x[i, 1], 0.0, m)
         uz = virtual_input(a_d[i, 2], coupled[i, 2] + direct[i, 2], nn_x[i, 2], d_x[i, 2], g, m)
         ux, uy, uz_flyable = limit_thrust_vector(ux, uy, uz, min_uz[i], max_tan)
+        if safe:  # the safety filter (ppfc_mj.control.safety); limited again where it acted
+            dx, dy, dz = safe_change(i, ux, uy, uz_flyable, m, min_uz[i], max_tan, pos, vel, cf,
+                                     ci, Field.SAFE_PAR)  # fmt: skip
+            if dx != 0.0 or dy != 0.0 or dz != 0.0:
+                ux, uy, uz_flyable = limit_thrust_vector(ux + dx, uy + dy, uz_flyable + dz,
+                                                         min_uz[i], max_tan)  # fmt: skip
+            uz += dz
         wrench[i, 0] = collective_thrust(ux, uy, uz, euler[i, 0], euler[i, 1], norm)
         uz = uz_flyable
         psi = euler[i, 2] if measured_yaw else yaw_d[i, 0]
@@ -393,4 +407,5 @@ COMPILED = CompiledController(
     ),
     breach=IntField.BREACH,
     coupled=Field.COUPLED,
+    safety=Field.SAFE_PAR,
 )

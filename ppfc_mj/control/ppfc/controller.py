@@ -178,7 +178,8 @@ class PPFController(NominalModel, Controller):
         d_a = self.obs_attitude.estimate(meas.euler_rate)
         u = virtual_input(desired.accel, tracking, nn_x, d_x, self.lift, self.mass[:, None])
         ux, uy, uz = limit_thrust_vector(u[:, 0], u[:, 1], u[:, 2], self.min_uz, self.max_tan)
-        u1 = collective_thrust(ux, uy, u[:, 2], meas.euler[:, 0], meas.euler[:, 1],
+        ux, uy, uz, du_z = self.safe_thrust_vector(ux, uy, uz, meas)
+        u1 = collective_thrust(ux, uy, u[:, 2] + du_z, meas.euler[:, 0], meas.euler[:, 1],
                                g.thrust_mode == "norm")  # fmt: skip
         psi = desired.yaw if g.roll_pitch_yaw == "reference" else meas.euler[:, 2]
         roll_pitch = np.stack(desired_roll_pitch(ux, uy, uz, psi), axis=1)

@@ -49,7 +49,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
         for c in range(3):
             e_ddot[i, c], s[i, c] = sliding_mode_accel(err[i, c], err_dot[i, c], lam[i, c],
                                                        k[i, c], big_k[i, c], phi[i, c])  # fmt: skip
-    cascade.wrench_from_demand(a_d, yaw_d, rot, received, wrench, cf, ci)
+    cascade.wrench_from_demand(a_d, yaw_d, pos, vel, rot, received, wrench, cf, ci)
     euler_d, rate_d = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.RATE_D, 3)
     accel_d, alpha = fv2(cf, ci, Field.ACCEL_D, 3), fv2(cf, ci, Field.ALPHA, 3)
     lam_a, k_a = fv2(cf, ci, Field.LAMBDA_A, 3), fv2(cf, ci, Field.K_A, 3)

@@ -33,6 +33,7 @@ from ppfc_mj.scenario.schema.controller import (
 )
 from ppfc_mj.scenario.schema.faults import FaultConfig
 from ppfc_mj.scenario.schema.reference import PATH_CONFIGS, YAW_CONFIGS, ReferenceConfig
+from ppfc_mj.scenario.schema.safety import ObstacleConfig, SafetyFilterConfig
 from ppfc_mj.scenario.schema.types import (
     Float,
     Int,
@@ -76,6 +77,8 @@ __all__ = [
     "ReferenceConfig",
     "CommunicationConfig",
     "FaultConfig",
+    "SafetyFilterConfig",
+    "ObstacleConfig",
 ]
 
 EXPECTABLE = (
@@ -89,6 +92,10 @@ EXPECTABLE = (
     "mean_thrust_n",
     "convergence_time_s",
     "final_position_error_m",
+    "obstacle_clearance_min_m",
+    "obstacle_contacts",
+    "filter_acted_fraction",
+    "filter_correction_max_ms2",
 )
 """Summary metrics a scenario may state an expectation for (``expect``); ``expect.because`` says
 in words why (shown beside the verdict)."""
@@ -166,6 +173,7 @@ class FormationConfig(Strict):
 
 class SafetyConfig(Strict):
     distance: PosFloat = 0.25
+    obstacle_clearance: PosFloat = 0.125  # m: a drone centre's distance to obstacle surfaces
     require_certificate: bool = False
     allow_close_start: bool = False
 
@@ -205,6 +213,8 @@ class Scenario(Strict):
     communication: CommunicationConfig | None = None  # the channel between the drones
     faults: tuple[FaultConfig, ...] = ()  # rotors that weaken or stick (schema.faults)
     safety: SafetyConfig = SafetyConfig()
+    safety_filter: SafetyFilterConfig = SafetyFilterConfig()  # the collision-avoidance filter
+    obstacles: tuple[ObstacleConfig, ...] = ()  # static spheres and cylinders (schema.safety)
     logging: LoggingConfig = LoggingConfig()
     metrics: MetricsConfig = MetricsConfig()
     expect: dict[str, bool | Bound | str] = {}  # str: only ``because`` (load._check_expect)
