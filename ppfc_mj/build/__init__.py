@@ -29,6 +29,7 @@ from ppfc_mj.build.checks import (
     initial_formation_error,
 )
 from ppfc_mj.build.safety import obstacles_of, safety_params
+from ppfc_mj.build.schedule import schedule_of
 from ppfc_mj.control.base import (
     REQUIRED_TELEMETRY,
     Controller,
@@ -40,6 +41,7 @@ from ppfc_mj.control.base import (
 from ppfc_mj.control.laws.funnel import Funnel
 from ppfc_mj.control.topology import Topology, TopologyError
 from ppfc_mj.errors import PlatformError, ScenarioError
+from ppfc_mj.reference.schedule import FormationSchedule
 from ppfc_mj.scenario import Scenario
 from ppfc_mj.scenario.schema.wind import MAX_ALTITUDE_M
 from ppfc_mj.world.comm import ChannelSpec
@@ -95,6 +97,7 @@ class RunSpec:
     faults: tuple[RotorFault, ...] = ()  # rotor faults, in the order they take effect
     downwash: Downwash | None = None  # truth.downwash (None: off)
     obstacles: tuple[Obstacle, ...] = ()  # static obstacles in the arena
+    schedule: FormationSchedule | None = None  # formation_schedule (None: static offsets)
 
     @property
     def filtered(self) -> bool:
@@ -207,6 +210,7 @@ def build(s: Scenario) -> RunSpec:
         faults=_faults(s, platforms, timing),
         downwash=downwash,
         obstacles=obstacles,
+        schedule=schedule_of(s, offsets),
     )
 
 

@@ -93,9 +93,15 @@ def formation_slot(ref, h):
     )  # fmt: skip
 
 
-def slots(ref: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def slots(
+    ref: np.ndarray, offsets: np.ndarray, motion: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Desired positions, velocities and accelerations ``(n, 3)`` each of every drone for one
-    reference row ``ref`` and the offsets ``(n, 3)`` (:func:`formation_slot` on arrays)."""
+    reference row ``ref`` and the offsets ``(n, 3)`` (:func:`formation_slot` on arrays), plus
+    ``motion`` ``(n, 9)`` where given (``formation_schedule``: the law
+    :func:`ppfc_mj.reference.schedule.scheduled_slot`)."""
     values = np.broadcast_arrays(*formation_slot(ref, offsets))
     out = np.stack(values, axis=-1)
+    if motion is not None:
+        out = out + motion
     return out[:, 0:3], out[:, 3:6], out[:, 6:9]

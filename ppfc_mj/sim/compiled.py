@@ -61,6 +61,7 @@ class CompiledBackend:
                 Field.EXO: ins["exogenous"],
                 Field.NOISE: ins["noise"],
                 Field.WIND_IN: ins["wind"],
+                Field.MOTION: ins["motion"],
                 Field.AIR_DRAG: (n, 2),
                 Field.QUAT: n4,
                 Field.ROTATION: (n, 3, 3),
@@ -127,7 +128,7 @@ class CompiledBackend:
         b = self.buffers = Layout(floats, ints)
         self.inputs = Inputs(
             spec, plant.truth, rng, b.fv(Field.REF), b.fv(Field.EXO), b.fv(Field.NOISE),
-            b.fv(Field.COMM_ARRIVALS), b.fv(Field.WIND_IN),
+            b.fv(Field.COMM_ARRIVALS), b.fv(Field.WIND_IN), b.fv(Field.MOTION),
         )  # fmt: skip
         if channel is not None:  # the channel's edges and [active, k, every, lossy]
             b.iv(IntField.COMM_PAR)[:] = [1, channel.delay_steps, channel.every, channel.lossy]

@@ -44,7 +44,7 @@ from ppfc_mj.jitkit import (
     iv2,
 )
 from ppfc_mj.reference import COLUMNS
-from ppfc_mj.reference.heading import formation_slot
+from ppfc_mj.reference.schedule import scheduled_slot
 from ppfc_mj.rotation import body_to_euler_rates, euler_to_rotation
 from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_grid
@@ -73,7 +73,7 @@ Field = IntEnum(  # float fields
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
     "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE COMM_RECEIVED COMM_SENT COMM_HELD COMM_WEIGHT "
     "COMM_ARRIVALS COMM_NO_ACCEL ROTOR_FACTOR ROTOR_STUCK FORCE_NEXT DOWNWASH_PAR WIND_IN AIR_DRAG "
-    "MEASURED BODY_NEXT NOMINAL COMPOSITE_P COMPOSITE_A",
+    "MEASURED BODY_NEXT NOMINAL COMPOSITE_P COMPOSITE_A MOTION",
     start=0,
 )
 IntField = IntEnum(  # int fields
@@ -191,9 +191,9 @@ def _desired_and_measured(f, ix, b, chunk, noisy):
             for c in range(3):
                 row = (4 * chunk + channel) * n + i
                 meas[i, c] = corrupt(true[i, c], noise[row, c]) if noisy else true[i, c]
-    e = fv2(f, ix, Field.M_EULER, 3)
+    e, mo = fv2(f, ix, Field.M_EULER, 3), fv3(f, ix, Field.MOTION, n, 9)  # mo: formation_schedule
     for i in range(n):
-        slot = formation_slot(ref[b], off[i])
+        slot = scheduled_slot(ref[b], off[i], mo[min(b, mo.shape[0] - 1), i])
         for c in range(3):
             x_d[i, c], v_d[i, c], a_d[i, c] = slot[c], slot[3 + c], slot[6 + c]
             yaw_d[i, c] = ref[b, 9 + c]
@@ -304,12 +304,13 @@ def _log_row(f, ix, cf, ci, b, out, rotor_force, ctrl, act):
         fv2(f, ix, Field.INERTIA, 3),
     )
     fw, tb = fv2(f, ix, Field.FORCE_WORLD, 3), fv2(f, ix, Field.TORQUE_BODY, 3)
+    mo = fv3(f, ix, Field.MOTION, mass.shape[0], 9)
     _put(out, cols[0], fv2(f, ix, Field.POSITION, 3))
     _put(out, cols[1], fv2(f, ix, Field.QUAT, 4))
     _put(out, cols[2], fv2(f, ix, Field.VELOCITY, 3))
     _put(out, cols[3], euler)
     for i in range(mass.shape[0]):
-        slot = formation_slot(ref[b], off[i])
+        slot = scheduled_slot(ref[b], off[i], mo[min(b, mo.shape[0] - 1), i])
         for c in range(3):
             out[cols[4] + 3 * i + c] = slot[c]
             out[cols[5] + 3 * i + c] = fw[i, c] / mass[i]

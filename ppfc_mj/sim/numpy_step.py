@@ -93,8 +93,8 @@ class NumpyStep:
         if k % tm.every_ctrl == 0 and k < tm.n_steps:
             ref, n = inputs.reference[b], p.spec.n_drones
             desired = Desired(
-                *slots(ref, p.spec.offsets), np.full(n, ref[9]), np.full(n, ref[10]),
-                np.full(n, ref[11]),
+                *slots(ref, p.spec.offsets, inputs.motion_row(b)), np.full(n, ref[9]),
+                np.full(n, ref[10]), np.full(n, ref[11]),
             )  # fmt: skip
             meas = measure(state, inputs.noise[b // tm.every_ctrl] if inputs.noisy else None)
             ctrl = p.controller
@@ -114,7 +114,7 @@ class NumpyStep:
             self.in_breach |= ctrl.breach
         plant.apply_truth(t, inputs.exogenous[b], inputs.wind[b] if inputs.windy else None)
         if log_now:
-            self._log_row(state, inputs.reference[b])
+            self._log_row(state, inputs.reference[b], inputs.motion_row(b))
         return code
 
     def _exchange(self, c: int, row: int, meas: Measurement, desired: Desired) -> np.ndarray:
@@ -160,7 +160,7 @@ class NumpyStep:
         closer = self.near < best
         best[closer], who[closer], when[closer] = self.near[closer], self.partner[closer], t
 
-    def _log_row(self, state: DroneState, ref: np.ndarray) -> None:
+    def _log_row(self, state: DroneState, ref: np.ndarray, motion: np.ndarray) -> None:
         """One sample of the truth, the commands and the controller's telemetry."""
         p, row, out = self.parts, self.rows, self.series_buffers
         scene, plant = p.scene, p.plant
@@ -168,7 +168,7 @@ class NumpyStep:
         out["quat_wxyz"][row] = state.quat_wxyz
         out["velocity"][row] = state.velocity
         out["euler"][row] = state.euler
-        out["desired_position"][row] = slots(ref, p.spec.offsets)[0]
+        out["desired_position"][row] = slots(ref, p.spec.offsets, motion)[0]
         out["d_true_position"][row] = plant.force_world / scene.mass[:, None]
         out["d_true_attitude"][row] = body_rates_to_euler_rates(
             state.euler, plant.torque_body / scene.inertia

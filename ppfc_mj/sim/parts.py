@@ -17,6 +17,7 @@ from ppfc_mj.build import RunSpec
 from ppfc_mj.control.base import Controller, controller_class
 from ppfc_mj.control.mixer import Mixer
 from ppfc_mj.reference import COLUMNS
+from ppfc_mj.reference.heading import formation_slot
 from ppfc_mj.sim.neighbours import Watch, watch_for
 from ppfc_mj.world.comm import COMM_STREAM
 from ppfc_mj.world.effects import Truth
@@ -84,6 +85,9 @@ class Inputs:
         exogenous: ``(block, m, 6)`` the truth effects' exogenous force and torque.
         wind: ``(block, m, 3)`` the wind at the drones, m/s (``m`` = n with turbulence, else 1;
             empty in still air).
+        motion: ``(block, n, 9)`` what ``formation_schedule`` adds to every drone's slot of the
+            static offsets: position, velocity, acceleration (:mod:`ppfc_mj.reference.schedule`;
+            one row of zeros without a schedule: :meth:`motion_row`).
         noise: ``(block / every_ctrl, 4, n, 3)`` sensor corruption, one per control step
             (empty without noise).
         arrivals: ``(block / every_ctrl, E)`` 1.0 where the message arriving over edge ``e``
@@ -107,6 +111,7 @@ class Inputs:
         noise: np.ndarray | None = None,
         arrivals: np.ndarray | None = None,
         wind: np.ndarray | None = None,
+        motion: np.ndarray | None = None,
     ) -> None:
         n, timing = spec.n_drones, spec.timing
         chunk = _control_steps_per_block(n)
@@ -124,6 +129,8 @@ class Inputs:
         self.loss = channel.loss if self.lossy else 0.0
         self.comm_rng = np.random.default_rng([spec.scenario.seed, COMM_STREAM])
         self.wind = np.zeros(shapes["wind"]) if wind is None else wind
+        self.moving = spec.schedule is not None
+        self.motion = np.zeros(shapes["motion"]) if motion is None else motion
         self.start = -self.block  # no block yet: the first step asks for one
 
     @staticmethod
@@ -138,6 +145,7 @@ class Inputs:
             "noise": (chunk if spec.sensors.noisy else 0, 4, n, 3),
             "arrivals": (chunk if channel is not None and channel.lossy else 0, edges),
             "wind": (block if truth.windy else 0, truth.wind_width, 3),
+            "motion": (block if spec.schedule is not None else 1, n, 9),
         }
 
     def fill(self, start: int) -> None:
@@ -149,9 +157,21 @@ class Inputs:
             self.truth.wind(t, out=self.wind)
         if self.noisy:
             self.spec.sensors.draw(self.rng, self.noise)
+        if self.moving:
+            self.spec.schedule.motion(t, self._static_slots, self.motion)
         if self.lossy:  # a message arrives with probability 1 - loss
             self.arrivals[...] = self.comm_rng.random(self.arrivals.shape) >= self.loss
         self.start = start
+
+    def motion_row(self, b: int) -> np.ndarray:
+        """``(n, 9)``: the schedule's motion at row ``b`` of the block (zeros without one)."""
+        return self.motion[min(b, self.motion.shape[0] - 1)]
+
+    def _static_slots(self, t: np.ndarray) -> np.ndarray:
+        """``(T, n, 9)``: every drone's slot of the static offsets at the times ``t``."""
+        ref = self.spec.reference.table(t)
+        values = formation_slot(ref[:, None, :], self.spec.offsets[None])
+        return np.stack(np.broadcast_arrays(*values), axis=-1)
 
 
 def composite_model(spec: RunSpec, scene: Scene) -> tuple[np.ndarray, float, float, float]:

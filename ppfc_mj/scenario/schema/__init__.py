@@ -34,6 +34,7 @@ from ppfc_mj.scenario.schema.controller import (
 from ppfc_mj.scenario.schema.faults import FaultConfig
 from ppfc_mj.scenario.schema.reference import PATH_CONFIGS, YAW_CONFIGS, ReferenceConfig
 from ppfc_mj.scenario.schema.safety import ObstacleConfig, SafetyFilterConfig
+from ppfc_mj.scenario.schema.schedule import ScheduleEntry
 from ppfc_mj.scenario.schema.types import (
     Float,
     Int,
@@ -79,6 +80,7 @@ __all__ = [
     "FaultConfig",
     "SafetyFilterConfig",
     "ObstacleConfig",
+    "ScheduleEntry",
 ]
 
 EXPECTABLE = (
@@ -215,6 +217,7 @@ class Scenario(Strict):
     safety: SafetyConfig = SafetyConfig()
     safety_filter: SafetyFilterConfig = SafetyFilterConfig()  # the collision-avoidance filter
     obstacles: tuple[ObstacleConfig, ...] = ()  # static spheres and cylinders (schema.safety)
+    formation_schedule: tuple[ScheduleEntry, ...] = ()  # reconfiguration (schema.schedule)
     logging: LoggingConfig = LoggingConfig()
     metrics: MetricsConfig = MetricsConfig()
     expect: dict[str, bool | Bound | str] = {}  # str: only ``because`` (load._check_expect)
