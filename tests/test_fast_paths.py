@@ -22,6 +22,7 @@ from ppfc_mj import load_scenario, parse_scenario, simulate
 from ppfc_mj.build import build
 from ppfc_mj.control.base import controller_class
 from ppfc_mj.control.laws.coupling import csr, lu_factors
+from ppfc_mj.control.safety import SAFETY_SERIES
 from ppfc_mj.sim.parts import make_scene
 from ppfc_mj.sim.result import series_shapes
 
@@ -34,8 +35,10 @@ def run(name: str, *overrides: str):
 
 def logged_series(result) -> dict[str, tuple[int, int]]:
     """The series a run of its controller and world logs: the plant's, the world's, the
-    controller's telemetry."""
-    widths = controller_class(result.spec.controller_kind).telemetry_widths
+    controller's telemetry (with the safety filter's series in a filtered run)."""
+    widths = dict(controller_class(result.spec.controller_kind).telemetry_widths)
+    if result.spec.filtered:  # the safety filter's series
+        widths.update(dict.fromkeys(SAFETY_SERIES, 1))
     return series_shapes(result.n_drones, widths, result.spec.world_series)
 
 
