@@ -29,6 +29,8 @@ COLUMNS = (
     Column("collisions", "contacts", "", "d"),
     Column("final_position_error_m", "steady err", "m", ".3f"),
     Column("peak_rotor_command_n", "peak rotor", "N", ".1f"),
+    Column("safety_filter", "filter"),
+    Column("filter_acted_fraction", "filter acted", "", ".3f"),
     Column("verdict", "verdict"),
 )
 """The table's columns after ``controller`` (the JSON and CSV rows hold these keys, the closest
@@ -37,5 +39,6 @@ SUMMARY_KEYS = (
     "status", "mse_position_m2", "mse_attitude_rad2", "mean_thrust_n", "convergence_time_s",
     "min_distance_m", "min_distance_pair", "min_distance_time_s", "max_funnel_ratio",
     "funnel_breaches", "collisions", "final_position_error_m", "safe", "wall_time_s",
+    "safety_filter", "filter_acted_fraction", "filter_correction_max_ms2",
 )  # fmt: skip
 VERDICT = {True: "SAFE", False: "UNSAFE", None: "UNKNOWN"}
