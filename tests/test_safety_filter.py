@@ -9,6 +9,7 @@ import numpy as np
 import osqp
 import pytest
 import scipy.sparse as sp
+from test_fast_paths import assert_same_run
 
 from ppfc_mj import ScenarioError, load_scenario, simulate
 from ppfc_mj.control.laws.barrier import (
@@ -20,8 +21,6 @@ from ppfc_mj.control.laws.barrier import (
 )
 from ppfc_mj.reference.schedule import min_jerk
 from ppfc_mj.world.obstacles import Obstacle, clearance
-
-from test_fast_paths import assert_same_run
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -36,8 +35,9 @@ def _solve(g: np.ndarray, b: np.ndarray, x0: np.ndarray):
 
 def _osqp(g: np.ndarray, b: np.ndarray, x0: np.ndarray):
     prob = osqp.OSQP()
-    prob.setup(sp.csc_matrix(np.eye(3)), -x0, sp.csc_matrix(g), np.full(len(b), -np.inf), b,
-               verbose=False, eps_abs=1e-12, eps_rel=1e-12, max_iter=400000, polishing=True)  # fmt: skip
+    lower = np.full(len(b), -np.inf)
+    prob.setup(sp.csc_matrix(np.eye(3)), -x0, sp.csc_matrix(g), lower, b, verbose=False,
+               eps_abs=1e-12, eps_rel=1e-12, max_iter=400000, polishing=True)  # fmt: skip
     return prob.solve()
 
 
@@ -88,7 +88,7 @@ def test_barrier_rate_is_the_finite_difference_of_the_barrier(case):
     for _ in range(5):
         p, v, a = np.array(p0), rng.normal(size=3), rng.normal(size=3)
 
-        def geometry(t):
+        def geometry(t, p=p, v=v, a=a):
             pt, vt = p + v * t + 0.5 * a * t * t, v + a * t
             if case == "pair":
                 return pair_geometry(*pt, *vt)
@@ -135,7 +135,8 @@ def test_the_filter_keeps_the_paper_pair_that_touches_at_0_6_s_apart():
     assert s["min_distance_m"] > 0.3 and s["status"] == "completed"
     assert 0.0 < s["filter_acted_fraction"] < 0.5 and s["filter_correction_max_ms2"] > 1.0
     assert s["barrier_min"] > 0.0 and s["filter_fallbacks"] == 0
-    assert plain.summary["filter_acted_fraction"] is None and "filter_correction" not in plain.series
+    assert plain.summary["filter_acted_fraction"] is None
+    assert "filter_correction" not in plain.series
 
 
 @pytest.mark.parametrize("kind", ["ppfc", "pid", "smc", "geometric"])
