@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ppfc_mj.control.base import Desired, Measurement
+from ppfc_mj.control.base import Desired, Measurement, logged_telemetry, logged_values
 from ppfc_mj.control.laws.composite import composite_arrays
 from ppfc_mj.reference.heading import slots
 from ppfc_mj.rotation import body_rates_to_euler_rates, euler_zyx_to_matrix
@@ -50,7 +50,7 @@ class NumpyStep:
         spec = parts.spec
         self.parts, self.inputs = parts, Inputs(spec, parts.plant.truth, rng)
         n, rows = spec.n_drones, spec.timing.n_rows
-        shapes = series_shapes(n, type(parts.controller).telemetry_widths, spec.world_series)
+        shapes = series_shapes(n, logged_telemetry(parts.controller), spec.world_series)
         self.series_buffers = {
             name: np.full((rows, *shape), np.nan) for name, shape in shapes.items()
         }
@@ -93,8 +93,8 @@ class NumpyStep:
         if k % tm.every_ctrl == 0 and k < tm.n_steps:
             ref, n = inputs.reference[b], p.spec.n_drones
             desired = Desired(
-                *slots(ref, p.spec.offsets), np.full(n, ref[9]), np.full(n, ref[10]),
-                np.full(n, ref[11]),
+                *slots(ref, p.spec.offsets, inputs.motion_row(b)), np.full(n, ref[9]),
+                np.full(n, ref[10]), np.full(n, ref[11]),
             )  # fmt: skip
             meas = measure(state, inputs.noise[b // tm.every_ctrl] if inputs.noisy else None)
             ctrl = p.controller
@@ -114,7 +114,7 @@ class NumpyStep:
             self.in_breach |= ctrl.breach
         plant.apply_truth(t, inputs.exogenous[b], inputs.wind[b] if inputs.windy else None)
         if log_now:
-            self._log_row(state, inputs.reference[b])
+            self._log_row(state, inputs.reference[b], inputs.motion_row(b))
         return code
 
     def _exchange(self, c: int, row: int, meas: Measurement, desired: Desired) -> np.ndarray:
@@ -160,7 +160,7 @@ class NumpyStep:
         closer = self.near < best
         best[closer], who[closer], when[closer] = self.near[closer], self.partner[closer], t
 
-    def _log_row(self, state: DroneState, ref: np.ndarray) -> None:
+    def _log_row(self, state: DroneState, ref: np.ndarray, motion: np.ndarray) -> None:
         """One sample of the truth, the commands and the controller's telemetry."""
         p, row, out = self.parts, self.rows, self.series_buffers
         scene, plant = p.scene, p.plant
@@ -168,7 +168,7 @@ class NumpyStep:
         out["quat_wxyz"][row] = state.quat_wxyz
         out["velocity"][row] = state.velocity
         out["euler"][row] = state.euler
-        out["desired_position"][row] = slots(ref, p.spec.offsets)[0]
+        out["desired_position"][row] = slots(ref, p.spec.offsets, motion)[0]
         out["d_true_position"][row] = plant.force_world / scene.mass[:, None]
         out["d_true_attitude"][row] = body_rates_to_euler_rates(
             state.euler, plant.torque_body / scene.inertia
@@ -188,6 +188,6 @@ class NumpyStep:
         out["nearest_partner"][row, :, 0] = self.partner
         for name in p.spec.world_series:  # the world's effects' values (Plant.world)
             out[name][row] = plant.world[name]
-        for name, value in p.controller.telemetry().items():
+        for name, value in logged_values(p.controller).items():
             out[name][row] = value
         self.rows += 1
