@@ -11,6 +11,8 @@ metrics and the recording are made from the :class:`~ppfc_mj.sim.result.RunResul
 Failures never lose what was computed: a funnel breach (when the scenario says stop), a diverging
 simulation, Ctrl-C and an unexpected exception (status ``error``, its traceback in
 ``RunResult.traceback``) all return the rows logged so far with a status and a reason.
+The loop's state lives in a :class:`ClosedLoop`, which ``run`` steps to the end in one call and
+``ppfc_mj.env`` a control period at a time (the same steps, in the same order).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import sys
 import time
 import traceback
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from mujoco import MjData
@@ -26,11 +29,11 @@ from mujoco import MjData
 from ppfc_mj.build import RunSpec
 from ppfc_mj.sim.events import Code, breach_events, contact_events
 from ppfc_mj.sim.neighbours import fold_watched
-from ppfc_mj.sim.parts import make_parts
+from ppfc_mj.sim.parts import LoopParts, make_parts
 from ppfc_mj.sim.result import RunResult, SafetyEvent
 from ppfc_mj.world.faults import RotorFault
 
-__all__ = ["run"]
+__all__ = ["run", "ClosedLoop"]
 
 
 def run(
@@ -62,97 +65,163 @@ def run(
         from ppfc_mj.sim.numpy_step import NumpyStep
 
         backend = NumpyStep(parts, rng)
-    plant, data = parts.plant, parts.scene.data
-    tm = spec.timing
-    dt, n_steps = tm.dt, tm.n_steps
-    stop_on_breach = spec.scenario.controller.on_breach == "stop"
-    events: list[SafetyEvent] = []
-    in_contact: set[tuple[int, int]] = set()
-    status, reason, error = "completed", "", ""
-    bar = _progress_bar(n_steps, spec.scenario.name) if progress else None
-    block = max(1, n_steps // 100)
-    step_fn, advance, refill = backend.step, backend.advance, backend.refill
-    track = bar is not None or on_block is not None
-    inputs_bit, stopped_bits = int(Code.INPUTS), int(Code.DIVERGED | Code.BAD_THRUST)
-    faults = list(spec.faults)  # sorted by step
-    next_fault = faults[0].step if faults else -1
-    step = 0
-    wall0 = time.perf_counter()
+    bar = _progress_bar(spec.timing.n_steps, spec.scenario.name) if progress else None
+    loop = ClosedLoop(parts, backend, on_block=on_block, on_step=on_step, bar=bar)
     try:
-        for step in range(n_steps + 1):
-            if step == next_fault:  # before the step's control: its command meets the fault
-                next_fault = _apply_faults(backend.apply_fault, faults, step, dt, events)
-            code = step_fn(step)
-            if code:  # (Code members are looked up only here: 85 ns each)
-                if code & inputs_bit:  # the next block of time-only inputs
-                    refill(step)
-                    code = step_fn(step)
-            if on_step is not None:
-                on_step(step, data)
-            if code:
-                t = step * dt
-                if code & stopped_bits:
-                    if code & Code.DIVERGED:  # the state after the mj_step of step - 1
-                        step -= 1
-                        t = step * dt + dt
-                        plant.read()
-                        why, who = plant.divergence()
-                    else:
-                        bad = ~np.isfinite(backend.thrusts).all(axis=1)
-                        who = tuple(int(i) for i in np.flatnonzero(bad))
-                        why = f"non-finite rotor thrust commanded for drones {list(who)}"
-                    status, reason = "diverged", f"{why} at t = {t:.3f} s"
-                    events.append(SafetyEvent("diverged", t, tuple(map(int, who)), detail=why))
-                    break
-                if code & Code.NEW_BREACH:
-                    events.extend(breach_events(backend.new_breach, backend.iota, t))
-                    if stop_on_breach:
-                        status = "stopped_on_breach"
-                        reason = events[-1].detail + f" at t = {t:.3f} s"
-                        break
-            if step == n_steps:
-                break
-            advance()
-            if data.ncon:  # found by this mj_step on the configuration it started from: time t
-                events.extend(contact_events(plant.drone_contacts(), in_contact, step * dt))
-            if track and step % block == 0:
-                if bar is not None:
-                    bar.update(block)
-                if on_block is not None:
-                    on_block(step, n_steps)
-    except KeyboardInterrupt:
-        status, reason = "interrupted", f"interrupted by the user at t = {step * dt:.3f} s"
-    except Exception as exc:  # a bug, not a verdict: keep what was computed and say so
-        status, error = "error", traceback.format_exc()
-        reason = f"internal error at t = {step * dt:.3f} s: {type(exc).__name__}: {exc}"
+        loop.run_to(spec.timing.n_steps + 1)
     finally:
         if bar is not None:
             bar.close()
-    wall = time.perf_counter() - wall0
-    rows = backend.rows
-    pair_min, pair_time = backend.min_distance.copy(), backend.min_distance_time.copy()
-    drone_min, partner, drone_time = fold_watched(
-        backend.drone_min, backend.pairs, pair_min, pair_time
-    )
-    return RunResult(
-        spec=spec,
-        t=(np.arange(rows) * tm.every_log) * dt,
-        series=backend.series(rows),
-        pairs=backend.pairs,
-        min_distance=pair_min,
-        min_distance_time=pair_time,
-        drone_min_distance=drone_min,
-        drone_min_partner=partner,
-        drone_min_time=drone_time,
-        neighbour_cutoff_m=parts.watch.cutoff,
-        steps=step,
-        status=status,
-        reason=reason,
-        events=events,
-        wall_time_s=wall,
-        thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
-        traceback=error,
-    )
+    return loop.result()
+
+
+class ClosedLoop:
+    """The closed loop of one run between calls: :meth:`run_to` steps it on, :meth:`result`
+    returns its arrays. :func:`run` makes one and runs it to the end in one call;
+    ``ppfc_mj.env`` runs it a control period at a time.
+
+    Args:
+        parts: the run's parts (their scene reset); backend: its backend over them.
+        on_block, on_step: as for :func:`run`; bar: a progress bar to update (or ``None``).
+
+    Attributes:
+        next: the next physics step to run; step: the last one run (``RunResult.steps``).
+        done: the run has ended (its last step, a stop, divergence, an error, Ctrl-C).
+        stop_on_breach: stop at a new funnel breach (``controller.on_breach: stop``).
+        stop_on_contact: stop at a new contact (status ``stopped_on_contact``; ``run`` never).
+    """
+
+    def __init__(
+        self,
+        parts: LoopParts,
+        backend: Any,
+        *,
+        on_block: Callable[[int, int], None] | None = None,
+        on_step: Callable[[int, MjData], None] | None = None,
+        bar: Any = None,
+    ) -> None:
+        self.parts, self.backend, self.spec = parts, backend, parts.spec
+        self.on_block, self.on_step, self.bar = on_block, on_step, bar
+        self.stop_on_breach = self.spec.scenario.controller.on_breach == "stop"
+        self.stop_on_contact = False
+        self.events: list[SafetyEvent] = []
+        self.in_contact: set[tuple[int, int]] = set()
+        self.status, self.reason, self.error = "completed", "", ""
+        self.faults = list(self.spec.faults)  # sorted by step
+        self.next_fault = self.faults[0].step if self.faults else -1
+        self.next = self.step = 0
+        self.done = False
+        self.wall = 0.0
+
+    def run_to(self, stop: int) -> bool:
+        """Run the steps ``next .. stop - 1`` (``stop`` at most ``n_steps + 1``: the last step
+        has no ``mj_step``); ``False`` once the run has ended."""
+        if self.done:
+            return False
+        if stop <= self.next:
+            return True
+        backend, data, plant = self.backend, self.parts.scene.data, self.parts.plant
+        tm = self.spec.timing
+        dt, n_steps = tm.dt, tm.n_steps
+        stop_on_breach, stop_on_contact = self.stop_on_breach, self.stop_on_contact
+        events, in_contact, on_step = self.events, self.in_contact, self.on_step
+        bar, on_block = self.bar, self.on_block
+        block = max(1, n_steps // 100)
+        step_fn, advance, refill = backend.step, backend.advance, backend.refill
+        track = bar is not None or on_block is not None
+        inputs_bit, stopped_bits = int(Code.INPUTS), int(Code.DIVERGED | Code.BAD_THRUST)
+        faults, next_fault = self.faults, self.next_fault
+        status, reason, error = self.status, self.reason, self.error
+        step = self.next
+        ended = True
+        wall0 = time.perf_counter()
+        try:
+            for step in range(self.next, min(stop, n_steps + 1)):
+                if step == next_fault:  # before the step's control: its command meets the fault
+                    next_fault = _apply_faults(backend.apply_fault, faults, step, dt, events)
+                code = step_fn(step)
+                if code:  # (Code members are looked up only here: 85 ns each)
+                    if code & inputs_bit:  # the next block of time-only inputs
+                        refill(step)
+                        code = step_fn(step)
+                if on_step is not None:
+                    on_step(step, data)
+                if code:
+                    t = step * dt
+                    if code & stopped_bits:
+                        if code & Code.DIVERGED:  # the state after the mj_step of step - 1
+                            step -= 1
+                            t = step * dt + dt
+                            plant.read()
+                            why, who = plant.divergence()
+                        else:
+                            bad = ~np.isfinite(backend.thrusts).all(axis=1)
+                            who = tuple(int(i) for i in np.flatnonzero(bad))
+                            why = f"non-finite rotor thrust commanded for drones {list(who)}"
+                        status, reason = "diverged", f"{why} at t = {t:.3f} s"
+                        events.append(SafetyEvent("diverged", t, tuple(map(int, who)), detail=why))
+                        break
+                    if code & Code.NEW_BREACH:
+                        events.extend(breach_events(backend.new_breach, backend.iota, t))
+                        if stop_on_breach:
+                            status = "stopped_on_breach"
+                            reason = events[-1].detail + f" at t = {t:.3f} s"
+                            break
+                if step == n_steps:
+                    break
+                advance()
+                if data.ncon:  # found by this mj_step on the configuration it started from: time t
+                    new = contact_events(plant.drone_contacts(), in_contact, step * dt)
+                    events.extend(new)
+                    if new and stop_on_contact:
+                        status = "stopped_on_contact"
+                        reason = new[-1].detail + f" at t = {step * dt:.3f} s"
+                        break
+                if track and step % block == 0:
+                    if bar is not None:
+                        bar.update(block)
+                    if on_block is not None:
+                        on_block(step, n_steps)
+            else:
+                ended = stop > n_steps
+        except KeyboardInterrupt:
+            status, reason = "interrupted", f"interrupted by the user at t = {step * dt:.3f} s"
+        except Exception as exc:  # a bug, not a verdict: keep what was computed and say so
+            status, error = "error", traceback.format_exc()
+            reason = f"internal error at t = {step * dt:.3f} s: {type(exc).__name__}: {exc}"
+        self.wall += time.perf_counter() - wall0
+        self.status, self.reason, self.error = status, reason, error
+        self.next_fault, self.step, self.done = next_fault, step, ended
+        self.next = step + 1
+        return not ended
+
+    def result(self) -> RunResult:
+        """The arrays of the steps run so far, with the run's status."""
+        parts, backend, tm = self.parts, self.backend, self.spec.timing
+        rows = backend.rows
+        pair_min, pair_time = backend.min_distance.copy(), backend.min_distance_time.copy()
+        drone_min, partner, drone_time = fold_watched(
+            backend.drone_min, backend.pairs, pair_min, pair_time
+        )
+        return RunResult(
+            spec=self.spec,
+            t=(np.arange(rows) * tm.every_log) * tm.dt,
+            series=backend.series(rows),
+            pairs=backend.pairs,
+            min_distance=pair_min,
+            min_distance_time=pair_time,
+            drone_min_distance=drone_min,
+            drone_min_partner=partner,
+            drone_min_time=drone_time,
+            neighbour_cutoff_m=parts.watch.cutoff,
+            steps=self.step,
+            status=self.status,
+            reason=self.reason,
+            events=list(self.events),
+            wall_time_s=self.wall,
+            thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
+            traceback=self.error,
+        )
 
 
 def _apply_faults(

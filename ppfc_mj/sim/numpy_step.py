@@ -91,12 +91,7 @@ class NumpyStep:
             return Code.DIVERGED
         code = 0
         if k % tm.every_ctrl == 0 and k < tm.n_steps:
-            ref, n = inputs.reference[b], p.spec.n_drones
-            desired = Desired(
-                *slots(ref, p.spec.offsets), np.full(n, ref[9]), np.full(n, ref[10]),
-                np.full(n, ref[11]),
-            )  # fmt: skip
-            meas = measure(state, inputs.noise[b // tm.every_ctrl] if inputs.noisy else None)
+            meas, desired = self.sense(k, state)
             ctrl = p.controller
             if self.channel is not None:
                 meas.received = self._exchange(k // tm.every_ctrl, b // tm.every_ctrl, meas,
@@ -116,6 +111,19 @@ class NumpyStep:
         if log_now:
             self._log_row(state, inputs.reference[b])
         return code
+
+    def sense(self, k: int, state: DroneState) -> tuple[Measurement, Desired]:
+        """What control step ``k`` (inside the current block of inputs) measures of ``state``,
+        and the drones' desired states then (without the channel's messages)."""
+        p, inputs, tm = self.parts, self.inputs, self.parts.spec.timing
+        b = k - inputs.start
+        ref, n = inputs.reference[b], p.spec.n_drones
+        desired = Desired(
+            *slots(ref, p.spec.offsets), np.full(n, ref[9]), np.full(n, ref[10]),
+            np.full(n, ref[11]),
+        )  # fmt: skip
+        meas = measure(state, inputs.noise[b // tm.every_ctrl] if inputs.noisy else None)
+        return meas, desired
 
     def _exchange(self, c: int, row: int, meas: Measurement, desired: Desired) -> np.ndarray:
         """Control step ``c`` of the channel (``row`` of the block's arrival flags): every
