@@ -270,15 +270,15 @@ class EnvCore:
 
     def _sense(self, k: int) -> None:
         """Measure the state before step ``k``'s control: :attr:`measurement`, :attr:`desired`,
-        the observations. A diverged state ends the run there (the last observation stays)."""
+        the observations. A non-finite state ends the run there (the last observation stays)."""
         plant, backend = self.parts.plant, self.backend
         inputs = backend.inputs
         if not 0 <= k - inputs.start < inputs.block:
             backend.refill(k)  # what the loop would do at step k (the same block, the same draws)
         state = plant.read()
-        if k > 0 and plant.divergence()[0]:
+        if k > 0 and not (np.isfinite(state.position).all() and np.isfinite(state.velocity).all()):
             self.loop.run_to(k + 1)  # the backend's step reports it; the loop ends the run
-            return
+            return  # (the step's other divergence checks end the run at the next env step)
         meas, desired = backend.sense(k, state)
         self.time = k * self.spec.timing.dt
         self.measurement = Measurement(*(np.array(getattr(meas, f)) for f in

@@ -1,0 +1,143 @@
+"""Environment steps per second at N = 4 against the plain closed loop. Not a test.
+
+One environment step is one control period (``paper.yaml``: 1 kHz control on 1 kHz physics,
+so one physics step). In one process, alternately ``--repeat`` times (the fastest of each
+counts: this kind of VM is noisy), over ``--duration`` s of ``scenarios/paper.yaml``:
+
+- ``closed_numpy``: ``ppfc_mj.sim.loop.run`` on the numpy backend (the backend every
+  environment steps), parts built included;
+- ``closed_numba``: the same on the compiled kernel (``ppfc-mj run``'s default backend);
+- ``dm_env``: ``ppfc_mj.env.make`` (``terminate_on=()``: every episode runs to its end) with drone 1 the agent (``control="acceleration"``) flown by
+  the PD policy of ``examples/pd_policy_gym.py``, the others by the scenario's PPF controller;
+  ``reset()`` (which builds the parts) and every ``step()`` included, the policy too;
+- ``gym``: the same through ``make_gym``;
+- ``parallel``: ``make_parallel`` with all four drones agents, each flown by the PD policy.
+
+Writes ``benchmarks/results/env.json``::
+
+    python benchmarks/bench_env.py [--duration 5] [--repeat 3] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # run from a checkout without installing
+sys.path.insert(0, str(ROOT / "examples"))
+
+from pd_policy_gym import pd_policy  # noqa: E402
+
+import ppfc_mj  # noqa: E402
+from ppfc_mj.api import build_checked  # noqa: E402
+from ppfc_mj.env import make, make_gym, make_parallel  # noqa: E402
+from ppfc_mj.sim.loop import run  # noqa: E402
+
+PAPER = ROOT / "scenarios" / "paper.yaml"
+AGENT = 1
+
+
+def _closed(backend: str, overrides: list[str]) -> tuple[float, int]:
+    spec = build_checked(
+        ppfc_mj.load_scenario(PAPER, [*overrides, f"controller.backend={backend}"])
+    )
+    t0 = time.perf_counter()
+    result = run(spec)
+    return time.perf_counter() - t0, result.steps // spec.timing.every_ctrl
+
+
+def _dm(overrides: list[str]) -> tuple[float, int]:
+    env = make(PAPER, agents=AGENT, control="acceleration", terminate_on=(), overrides=overrides)
+    h = float(env.core.spec.topology.coupling[AGENT, AGENT])
+    t0 = time.perf_counter()
+    step, steps = env.reset(), 0
+    while not step.last():
+        step, steps = env.step(pd_policy(step.observation, h)), steps + 1
+    return time.perf_counter() - t0, steps
+
+
+def _gym(overrides: list[str]) -> tuple[float, int]:
+    env = make_gym(PAPER, agent=AGENT, control="acceleration", terminate_on=(), overrides=overrides)
+    h = float(env.core.spec.topology.coupling[AGENT, AGENT])
+    t0 = time.perf_counter()
+    obs, _ = env.reset()
+    steps, done = 0, False
+    while not done:
+        obs, _, terminated, truncated, _ = env.step(pd_policy(obs, h))
+        steps, done = steps + 1, terminated or truncated
+    return time.perf_counter() - t0, steps
+
+
+def _parallel(overrides: list[str]) -> tuple[float, int]:
+    env = make_parallel(PAPER, control="acceleration", terminate_on=(), overrides=overrides)
+    coupling = env.core.spec.topology.coupling
+    h = {f"drone{i}": float(coupling[i, i]) for i in range(len(coupling))}
+    t0 = time.perf_counter()
+    obs, _ = env.reset()
+    steps = 0
+    while env.agents:
+        obs, *_ = env.step({name: pd_policy(obs[name], h[name]) for name in env.agents})
+        steps += 1
+    return time.perf_counter() - t0, steps
+
+
+CASES = {
+    "closed_numpy": lambda o: _closed("numpy", o),
+    "closed_numba": lambda o: _closed("numba", o),
+    "dm_env": _dm,
+    "gym": _gym,
+    "parallel": _parallel,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=5.0, help="s of paper.yaml per run")
+    ap.add_argument("--repeat", type=int, default=3, help="alternate runs; the fastest counts")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    args = ap.parse_args(argv)
+    overrides = [f"duration={args.duration}"]
+    _closed("numba", ["duration=0.01"])  # warm-up: loads (or compiles) the kernel
+    best: dict[str, float] = {}
+    steps: dict[str, int] = {}
+    for _ in range(args.repeat):
+        for name, case in CASES.items():
+            wall, n = case(overrides)
+            best[name] = min(best.get(name, np.inf), wall)
+            steps[name] = n
+    rates = {name: steps[name] / best[name] for name in CASES}
+    report = {
+        "scenario": "paper.yaml",
+        "n_drones": 4,
+        "duration_s": args.duration,
+        "repeat": args.repeat,
+        "steps": steps,
+        "best_wall_s": {k: round(v, 4) for k, v in best.items()},
+        "steps_per_s": {k: round(v, 1) for k, v in rates.items()},
+        "env_over_closed_numpy": {
+            k: round(rates[k] / rates["closed_numpy"], 3) for k in ("dm_env", "gym", "parallel")
+        },
+        "machine": {
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "processor": platform.processor() or platform.machine(),
+        },  # fmt: skip
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "env.json").write_text(json.dumps(report, indent=2) + "\n")
+    for name in CASES:
+        print(f"{name:13s} {steps[name]:6d} steps  {rates[name]:9.1f} steps/s")
+    print(f"wrote {args.out / 'env.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
