@@ -7,8 +7,9 @@ counts: this kind of VM is noisy), over ``--duration`` s of ``scenarios/paper.ya
 - ``closed_numpy``: ``ppfc_mj.sim.loop.run`` on the numpy backend (the backend every
   environment steps), parts built included;
 - ``closed_numba``: the same on the compiled kernel (``ppfc-mj run``'s default backend);
-- ``dm_env``: ``ppfc_mj.env.make`` (``terminate_on=()``: every episode runs to its end) with drone 1 the agent (``control="acceleration"``) flown by
-  the PD policy of ``examples/pd_policy_gym.py``, the others by the scenario's PPF controller;
+- ``dm_env``: ``ppfc_mj.env.make`` with drone 1 the agent (``control="acceleration"``) flown by
+  the PD policy of ``examples/pd_policy_gym.py``, the others by the scenario's PPF controller
+  (``terminate_on=()``: every episode runs to its end);
   ``reset()`` (which builds the parts) and every ``step()`` included, the policy too;
 - ``gym``: the same through ``make_gym``;
 - ``parallel``: ``make_parallel`` with all four drones agents, each flown by the PD policy.
@@ -105,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args(argv)
     overrides = [f"duration={args.duration}"]
+    load0 = os.getloadavg()[0]  # this VM is shared: how busy it was, at the start and the end
     _closed("numba", ["duration=0.01"])  # warm-up: loads (or compiles) the kernel
     best: dict[str, float] = {}
     steps: dict[str, int] = {}
@@ -129,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
             "python": platform.python_version(),
             "cpus": os.cpu_count(),
             "processor": platform.processor() or platform.machine(),
+            "load_average_1min": [round(load0, 2), round(os.getloadavg()[0], 2)],
         },  # fmt: skip
     }
     args.out.mkdir(parents=True, exist_ok=True)
