@@ -6,9 +6,6 @@ controller's own commands, the episode ends, the outputs and the one-line errors
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 import unittest
 import warnings
 from pathlib import Path
@@ -176,14 +173,13 @@ def test_one_line_errors():
     env.step(np.zeros(8))  # (A * width,) flat is fine too
 
 
-def test_the_pd_policy_example_writes_its_recording(tmp_path):
+def test_the_pd_policy_example_writes_its_recording(tmp_path, capsys, monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    from pd_policy_gym import main
+
     out = tmp_path / "pd"
-    proc = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "pd_policy_gym.py"), "--duration", "0.5",
-         "--out", str(out)],
-        capture_output=True, text=True, timeout=300, cwd=ROOT,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert main(["--duration", "0.5", "--out", str(out)]) == 0
     assert (out / "summary.json").exists() and (out / "recording.rrd").exists()
-    assert "time_limit" in proc.stdout
+    printed = capsys.readouterr().out
+    assert "500 steps, 0.50 s: episode ended by time_limit" in printed
+    assert "funnel breaches 0, collisions 0" in printed
