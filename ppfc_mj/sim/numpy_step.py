@@ -119,8 +119,8 @@ class NumpyStep:
         b = k - inputs.start
         ref, n = inputs.reference[b], p.spec.n_drones
         desired = Desired(
-            *slots(ref, p.spec.offsets, inputs.motion_row(b)), np.full(n, ref[9]), np.full(n, ref[10]),
-            np.full(n, ref[11]),
+            *slots(ref, p.spec.offsets, inputs.motion_row(b)), np.full(n, ref[9]),
+            np.full(n, ref[10]), np.full(n, ref[11]),
         )  # fmt: skip
         meas = measure(state, inputs.noise[b // tm.every_ctrl] if inputs.noisy else None)
         return meas, desired
