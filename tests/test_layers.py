@@ -10,6 +10,7 @@ Every ``import`` of every module counts, also those inside functions. Layers, lo
     analysis   metrics, certificate
     record     the Rerun recording
     api        api, outputs, snapshot
+    sweep      Monte-Carlo sweeps (below the tools: the benchmark measures them)
     tools      the safety gate, the benchmark, the comparison of controllers
     claims     the paper's claims measured (it uses the benchmark and the comparison)
     app        cli, pytest_plugin, the package itself (its lazy API)
@@ -43,6 +44,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("ppfc_mj.analysis",),
     ("ppfc_mj.record",),
     ("ppfc_mj.api", "ppfc_mj.outputs", "ppfc_mj.snapshot", "ppfc_mj.report"),
+    ("ppfc_mj.sweep",),
     ("ppfc_mj.gate", "ppfc_mj.bench", "ppfc_mj.compare"),
     ("ppfc_mj.claims",),
     ("ppfc_mj.cli", "ppfc_mj.pytest_plugin", "ppfc_mj"),

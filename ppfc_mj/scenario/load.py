@@ -34,6 +34,9 @@ __all__ = [
     "parse_scenario",
     "read_scenario",
     "apply_assignments",
+    "key_steps",
+    "set_key",
+    "read_yaml",
     "scenario_files",
     "effective_yaml",
     "StrictSafeLoader",
@@ -237,6 +240,53 @@ def _expand_formation(data: dict[str, Any], file: str | None) -> dict[str, Any]:
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 
+def key_steps(key: str, file: str | None) -> list[str | int]:
+    """``drones[1].position`` -> ``["drones", 1, "position"]``: the steps of a key path as
+    ``--set`` and a sweep's ``vary`` spell it.
+
+    Raises:
+        ScenarioError: a part that is no key name.
+    """
+    steps: list[str | int] = []
+    for part in key.split("."):
+        m = _SEGMENT.match(part)
+        if m is None:
+            raise ScenarioError(file, key, f"'{part}' is not a key name")
+        steps.append(m.group(1))
+        steps.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
+    return steps
+
+
+def set_key(data: dict[str, Any], key: str, value: Any, file: str | None) -> None:
+    """Set the key path ``key`` of raw scenario data to ``value`` in place (``--set`` without the
+    YAML parsing of the value); missing mappings on the way are created, so the schema (not this
+    function) decides whether a key exists.
+
+    Raises:
+        ScenarioError: a bad key path, a list entry that does not exist, a parent that is no
+            mapping.
+    """
+    steps = key_steps(key, file)
+    node: Any = data
+    for k, step in enumerate(steps[:-1]):
+        where = _key_path(tuple(steps[: k + 1]))
+        if isinstance(step, int):
+            if not isinstance(node, list) or step >= len(node):
+                raise ScenarioError(file, where, "no such list entry to override")
+            node = node[step]
+        else:
+            if not isinstance(node, dict):
+                raise ScenarioError(file, where, "is not a mapping")
+            node = node.setdefault(step, {})
+    last = steps[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise ScenarioError(file, key, "no such list entry to override")
+    elif not isinstance(node, dict):
+        raise ScenarioError(file, key, "its parent is not a mapping")
+    node[last] = value
+
+
 def apply_assignments(data: dict[str, Any], assignments: Sequence[str], file: str | None) -> None:
     """Apply ``key.path=value`` overrides (value parsed as YAML) to raw scenario data in place.
 
@@ -252,31 +302,7 @@ def apply_assignments(data: dict[str, Any], assignments: Sequence[str], file: st
             value = yaml.safe_load(raw)
         except yaml.YAMLError:
             raise ScenarioError(file, key, f"cannot parse the value {raw!r} as YAML") from None
-        steps: list[str | int] = []
-        for part in key.split("."):
-            m = _SEGMENT.match(part)
-            if m is None:
-                raise ScenarioError(file, key, f"'{part}' is not a key name")
-            steps.append(m.group(1))
-            steps.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
-        node: Any = data
-        for k, step in enumerate(steps[:-1]):
-            where = _key_path(tuple(steps[: k + 1]))
-            if isinstance(step, int):
-                if not isinstance(node, list) or step >= len(node):
-                    raise ScenarioError(file, where, "no such list entry to override")
-                node = node[step]
-            else:
-                if not isinstance(node, dict):
-                    raise ScenarioError(file, where, "is not a mapping")
-                node = node.setdefault(step, {})
-        last = steps[-1]
-        if isinstance(last, int):
-            if not isinstance(node, list) or last >= len(node):
-                raise ScenarioError(file, key, "no such list entry to override")
-        elif not isinstance(node, dict):
-            raise ScenarioError(file, key, "its parent is not a mapping")
-        node[last] = value
+        set_key(data, key, value, file)
 
 
 class StrictSafeLoader(yaml.SafeLoader):
@@ -321,14 +347,12 @@ def _yaml_key_path(text: str, mark: Any) -> str:
     return _key_path(tuple(steps))
 
 
-def read_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
-    """Read a scenario YAML file against the schema, with optional ``key.path=value`` overrides.
-
-    Schema only: :func:`ppfc_mj.load_scenario` adds the cross-field checks.
+def read_yaml(path: str | Path) -> tuple[Any, str]:
+    """A YAML file's data and text, read as :func:`read_scenario` reads a scenario (no tags
+    executed, duplicate keys rejected); a sweep file is read the same way.
 
     Raises:
-        ScenarioError: for every bad input (missing file, directory, empty file, YAML syntax,
-            duplicate keys, unknown keys, wrong types, NaN, out-of-range values).
+        ScenarioError: a missing file, a directory, an unreadable or empty file, YAML syntax.
     """
     p = Path(path)
     file = str(path)
@@ -352,6 +376,20 @@ def read_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
             key = _yaml_key_path(text, mark) if mark else ""
             raise ScenarioError(file, key, f"YAML error{where}: {problem}") from None
         raise ScenarioError(file, "", f"YAML syntax error{where}: {problem}") from None
+    return data, text
+
+
+def read_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Read a scenario YAML file against the schema, with optional ``key.path=value`` overrides.
+
+    Schema only: :func:`ppfc_mj.load_scenario` adds the cross-field checks.
+
+    Raises:
+        ScenarioError: for every bad input (missing file, directory, empty file, YAML syntax,
+            duplicate keys, unknown keys, wrong types, NaN, out-of-range values).
+    """
+    file = str(path)
+    data, text = read_yaml(path)
     if overrides:
         if not isinstance(data, dict):
             return parse_scenario(data, file=file, text=text)  # raises the "mapping" error

@@ -1,0 +1,109 @@
+"""``ppfc-mj sweep``: its arguments, help and the command itself."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+__all__ = ["COMMAND", "HELP", "DESCRIPTION", "EPILOG", "add_arguments", "run_from_args"]
+
+EXIT_DONE, EXIT_INTERRUPTED = 0, 130
+
+COMMAND = "sweep"
+HELP = "Monte-Carlo sweep: fly a scenario over many sampled variations; how often is it safe?"
+DESCRIPTION = (
+    "Fly the sweep file's base scenario SAMPLES times with the keys of its vary block drawn per "
+    "sample (numpy SeedSequence(seed): sample k gets child k, whatever the executor or the "
+    "number of workers), each sample by every controller of its controllers list (paired). "
+    "Workers warm the compiled kernel once and never record. Writes DIR/runs.parquet (one row "
+    "per sample and controller, written as runs finish), DIR/sweep.json (per controller the "
+    "safe fraction with its Wilson 95 % interval, minimum-distance quantiles, the worst sample; "
+    "the paired difference), DIR/worst_<controller>.yaml (the worst sample, runnable with "
+    "ppfc-mj run), DIR/sweep.png and DIR/sweep.html; prints the aggregates."
+)
+EPILOG = (
+    "Exit status: 0 when every row is written, whatever the verdicts (a measurement, not a "
+    "gate; error and timeout rows are counted in the table); 2 bad input (the sweep file, its "
+    "base scenario, a vary key, an output folder that holds another sweep); 130 interrupted "
+    "(the finished rows are kept in DIR/runs.parquet; --resume continues). Ray: pip install "
+    "'ppfc-mj[ray]'; --executor ray starts a local Ray unless --address names a cluster. "
+    "Sweep keys and columns: docs/sweeps.md."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sweep", type=Path, help="sweep YAML file (docs/sweeps.md)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="output folder (default: runs/sweep-NAME)")  # fmt: skip
+    p.add_argument(
+        "--executor", choices=["local", "ray", "serial"], default="local",
+        help="local: a process pool on this machine (default); ray: Ray tasks (a local Ray, or "
+        "--address); serial: every run in this process, one after the other",
+    )  # fmt: skip
+    p.add_argument("--address", default=None, metavar="ADDR",
+                   help="the Ray cluster to join (ray.init(address=ADDR); 'auto': the running "
+                   "one); default: start a local Ray")  # fmt: skip
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help=f"worker processes, or a local Ray's CPUs (default: every core, "
+                   f"{os.cpu_count()} here)")  # fmt: skip
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the sweep in DIR: skip the rows already written",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="start over in a DIR that holds an earlier sweep"
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip sweep.png and sweep.html")
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """``ppfc-mj sweep``: plan, fly, write, print; the exit status of the epilog."""
+    from ppfc_mj.sweep.aggregate import format_summary
+    from ppfc_mj.sweep.run import SweepInterrupted, progress_printer, run_sweep
+    from ppfc_mj.sweep.spec import read_sweep
+
+    if args.workers is not None and args.workers < 1:
+        print(f"ppfc-mj: error: --workers: must be >= 1 (got {args.workers})", file=sys.stderr)
+        return 2
+    sweep = read_sweep(args.sweep)
+    out = args.out or Path("runs") / f"sweep-{sweep.name}"
+    for note in sweep.notes:
+        print(f"ppfc-mj sweep: {note}", file=sys.stderr)
+    workers = 1 if args.executor == "serial" else args.workers or os.cpu_count()
+    print(
+        f"ppfc-mj sweep: {sweep.name}: {sweep.config.samples} samples x "
+        f"{len(sweep.controllers)} controller(s) ({', '.join(sweep.controllers)}) on "
+        f"{args.executor} ({workers} workers) into {out}",
+        file=sys.stderr,
+        flush=True,
+    )
+    try:
+        outcome = run_sweep(
+            sweep,
+            out,
+            executor=args.executor,
+            workers=args.workers,
+            address=args.address,
+            resume=args.resume,
+            force=args.force,
+            plots=not args.no_plots,
+            on_progress=progress_printer(),
+        )
+    except SweepInterrupted as exc:
+        print(f"ppfc-mj sweep: {exc}", file=sys.stderr)
+        print(format_summary(sweep, exc.outcome.aggregates))
+        return EXIT_INTERRUPTED
+    if outcome.skipped:
+        print(
+            f"ppfc-mj sweep: resumed: {outcome.skipped} rows were already written", file=sys.stderr
+        )
+    print(
+        f"sweep {sweep.name}: {len(outcome.rows)} rows in {outcome.wall_s:.1f} s ({args.executor})"
+    )
+    print(format_summary(sweep, outcome.aggregates))
+    for path in outcome.files:
+        print(f"  wrote {path}")
+    return EXIT_DONE

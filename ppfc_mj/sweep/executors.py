@@ -1,0 +1,177 @@
+"""Where a sweep's runs fly: in this process (``serial``), in a local process pool (``local``,
+the default, all cores) or on Ray (``ray``, :mod:`ppfc_mj.sweep.ray_executor`).
+
+Every executor calls :func:`ppfc_mj.sweep.runner.run_chunk` in its workers and hands each
+finished row to ``on_rows`` in this process (which writes it at once), so the rows depend on
+neither the executor nor the number of workers.
+
+The local pool is a standard :class:`concurrent.futures.ProcessPoolExecutor`, one item per task
+(runs last 0.1 s and more; a task costs well under a millisecond). Each worker ignores SIGINT
+(Ctrl-C is the parent's to handle), warms every controller's kernel once in its initializer and
+notes the item it is flying in a file of its own (``<tmp>/<pid>``). A worker that dies (SIGKILL,
+out of memory) breaks the pool: the others are terminated by the pool (they remove their note on
+SIGTERM), so the notes left name the item the dead worker was flying. That item is charged an
+attempt and the unfinished items go to a fresh pool; an item whose worker dies on its second
+attempt becomes an ``error`` row. Ctrl-C cancels the runs not started, waits for those in flight
+(their rows are kept; a second Ctrl-C abandons them) and raises KeyboardInterrupt.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import shutil
+import signal
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from ppfc_mj.errors import PpfcError
+from ppfc_mj.sweep.runner import failed_row, run_chunk, run_item, warm_up
+from ppfc_mj.sweep.spec import Item, Plan
+
+__all__ = ["EXECUTORS", "run_serial", "run_local", "died_twice", "SweepExecutorError"]
+
+EXECUTORS = ("local", "ray", "serial")
+OnRows = Callable[[list[dict[str, Any]]], None]
+_MAX_BLIND_BREAKS = 3  # pool breaks that no note explains, before giving up
+_STATE: dict[str, Any] = {}  # a pool worker's plan and note file
+
+
+class SweepExecutorError(PpfcError):
+    """An executor that cannot run the sweep (Ray missing, workers that keep dying)."""
+
+
+def died_twice(item: Item) -> dict[str, Any]:
+    """The ``error`` row of an item whose worker died on both attempts."""
+    return failed_row(item, "error", "the worker process died during this run on both "
+                      "attempts (killed, or out of memory?)", status="worker_died")  # fmt: skip
+
+
+def run_serial(plan: Plan, items: Sequence[Item], controllers: Sequence[str],
+               on_rows: OnRows) -> None:  # fmt: skip
+    """Every item in this process, in order (Ctrl-C stops it after the rows written so far)."""
+    warm_up(plan, controllers)
+    run_chunk(plan, items, on_row=lambda row: on_rows([row]))
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    """forkserver where there is one (no fork of a parent that may hold threads), else spawn."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def _init_worker(plan: Plan, controllers: Sequence[str], notes: str) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    note = Path(notes) / str(os.getpid())
+    _STATE.update(plan=plan, note=note)
+
+    def on_term(signum: int, frame: Any) -> None:  # the pool ends the others after a death
+        note.unlink(missing_ok=True)
+        os._exit(0)
+
+    signal.signal(signal.SIGTERM, on_term)
+    warm_up(plan, controllers)
+
+
+def _pool_task(item: Item) -> dict[str, Any]:
+    note: Path = _STATE["note"]
+    note.write_text(f"{item.sample}\t{item.controller}")
+    row = run_item(_STATE["plan"], item)
+    note.unlink(missing_ok=True)
+    return row
+
+
+def _left_notes(notes: Path) -> set[tuple[int, str]]:
+    found = set()
+    for f in notes.iterdir():
+        sample, _, controller = f.read_text().partition("\t")
+        if sample.isdigit() and controller:
+            found.add((int(sample), controller))
+        f.unlink()
+    return found
+
+
+def run_local(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_rows: OnRows,
+              workers: int | None = None) -> None:  # fmt: skip
+    """Every item in a local process pool of ``workers`` processes (default: every core)."""
+    workers = max(1, workers or os.cpu_count() or 1)
+    pending = {item.key: item for item in items}
+    notes = Path(tempfile.mkdtemp(prefix="ppfc-mj-sweep-"))
+    blind = 0
+    try:
+        while pending:
+            broken = _one_pool(plan, pending, controllers, on_rows, workers, notes)
+            if not broken:
+                continue
+            culprits = _left_notes(notes) & pending.keys()
+            blind = 0 if culprits else blind + 1
+            if blind > _MAX_BLIND_BREAKS:
+                raise SweepExecutorError(
+                    f"the pool's worker processes died {blind} times outside any run "
+                    "(at start-up?); try --executor serial to see why"
+                )
+            for key in sorted(culprits):
+                item = pending[key]
+                if item.attempt >= 2:
+                    on_rows([died_twice(item)])
+                    del pending[key]
+                else:
+                    pending[key] = replace(item, attempt=item.attempt + 1)
+    finally:
+        shutil.rmtree(notes, ignore_errors=True)
+
+
+def _one_pool(plan: Plan, pending: dict[tuple[int, str], Item], controllers: Sequence[str],
+              on_rows: OnRows, workers: int, notes: Path) -> bool:  # fmt: skip
+    """Submit every pending item to a fresh pool; True when a worker death broke it."""
+    broken = False
+    pool = ProcessPoolExecutor(
+        min(workers, len(pending)), mp_context=_context(), initializer=_init_worker,
+        initargs=(plan, tuple(controllers), str(notes)),
+    )  # fmt: skip
+    try:
+        futures = {pool.submit(_pool_task, item): item.key for item in pending.values()}
+        todo = set(futures)
+        try:
+            while todo:
+                done, todo = wait(todo, return_when=FIRST_COMPLETED)
+                broken |= _collect(done, futures, pending, on_rows)
+        except KeyboardInterrupt:
+            running = [f for f in todo if not f.cancel()]
+            if running:
+                print(
+                    f"ppfc-mj sweep: interrupted; finishing the {len(running)} run(s) in "
+                    "flight (Ctrl-C again to abandon them)",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                try:
+                    _collect(wait(running)[0], futures, pending, on_rows)
+                except KeyboardInterrupt:
+                    for child in multiprocessing.active_children():
+                        child.terminate()
+            raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return broken
+
+
+def _collect(done, futures, pending, on_rows: OnRows) -> bool:
+    broken = False
+    for f in done:
+        if f.cancelled():
+            continue
+        try:
+            row = f.result()
+        except BrokenProcessPool:
+            broken = True
+            continue
+        pending.pop(futures[f], None)
+        on_rows([row])
+    return broken

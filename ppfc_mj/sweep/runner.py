@@ -1,0 +1,222 @@
+"""One run of a sweep, in four small steps: build its spec, fly it, summarize it, make its row.
+
+:func:`run_chunk` is the one function every executor's worker calls (the local pool, Ray, the
+serial executor): ``build_spec -> fly -> row_of``. A faster engine replaces :func:`fly` for the
+specs it supports in that one place. Workers never record and never write files; the parent
+writes the rows (:mod:`ppfc_mj.sweep.store`).
+
+The verdict class of a row (:func:`verdict_class`), first match wins:
+
+- ``error``: the sample was invalid (e.g. a normal draw below a key's bound), the run failed with
+  an internal error, or the worker died on it twice; ``message`` says which;
+- ``timeout``: the run took longer than the sweep's ``timeout`` (wall clock, checked about every
+  1 % of the run);
+- ``diverged``: the simulation diverged;
+- ``unsafe``: a drone-drone contact, or the minimum distance at or below the safety distance;
+- ``breach``: the distances kept, but a funnel breach (the prescribed performance was lost);
+- ``safe``: completed, and none of the above.
+
+Test hook (documented in docs/sweeps.md): when the environment variable
+``PPFC_MJ_SWEEP_TEST_KILL`` holds ``K`` (or ``K@A``), the worker process kills itself with
+SIGKILL when it starts sample ``K`` (only on attempt ``A``): how the tests show that a dead worker
+costs only its run.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
+
+from ppfc_mj.errors import ScenarioError
+from ppfc_mj.sweep.spec import Item, Plan, scenario_of
+
+if TYPE_CHECKING:
+    from ppfc_mj.build import RunSpec
+    from ppfc_mj.sim.result import RunResult
+
+__all__ = [
+    "VERDICTS",
+    "METRICS",
+    "HEAD",
+    "WALL_COLUMNS",
+    "RunTimeout",
+    "build_spec",
+    "fly",
+    "row_of",
+    "failed_row",
+    "run_item",
+    "run_chunk",
+    "warm_up",
+    "verdict_class",
+    "KILL_HOOK",
+]
+
+VERDICTS = ("safe", "unsafe", "breach", "diverged", "error", "timeout")
+DECIDED = ("safe", "unsafe", "breach", "diverged")  # the rows a safe fraction counts
+KILL_HOOK = "PPFC_MJ_SWEEP_TEST_KILL"
+HEAD = (("status", "string"), ("verdict", "string"), ("message", "string"),
+        ("attempts", "int"))  # fmt: skip
+"""The columns after the sample, controller, seed and sampled values."""
+METRICS: tuple[tuple[str, str], ...] = (
+    ("safe", "bool"), ("min_distance_m", "float"), ("min_distance_pair_i", "int"),
+    ("min_distance_pair_j", "int"), ("min_distance_time_s", "float"),
+    ("safety_distance_m", "float"), ("collisions", "int"), ("funnel_breaches", "int"),
+    ("max_funnel_ratio", "float"), ("mse_position_m2", "float"), ("mse_attitude_rad2", "float"),
+    ("mse_position_steady_m2", "float"), ("mse_attitude_steady_rad2", "float"),
+    ("mse_attitude_command_rad2", "float"), ("mse_attitude_command_steady_rad2", "float"),
+    ("final_position_error_m", "float"), ("mean_thrust_n", "float"),
+    ("convergence_time_s", "float"), ("observer_error_position", "float"),
+    ("observer_error_attitude", "float"), ("network_output_max_position_ms2", "float"),
+    ("network_output_max_attitude_rads2", "float"), ("certificate_holds", "bool"),
+    ("n_drones", "int"), ("duration_s", "float"), ("simulated_s", "float"), ("steps", "int"),
+    ("backend", "string"), ("wall_time_s", "float"), ("run_wall_s", "float"),
+    ("worker", "string"),
+)  # fmt: skip
+"""Every summary metric of :func:`ppfc_mj.analysis.metrics.summarize` that is one number (the
+pair as two columns, the certificate's verdict), then where and how long it ran."""
+WALL_COLUMNS = ("wall_time_s", "run_wall_s", "worker")
+"""Columns that say how long and where a run took: the only ones that differ between two runs of
+the same sweep (on another executor, or another day)."""
+
+
+class RunTimeout(BaseException):
+    """A run past the sweep's wall limit (a BaseException: the loop's ``except Exception`` that
+    turns a bug into an ``error`` status must let it through)."""
+
+
+def build_spec(plan: Plan, item: Item) -> RunSpec:
+    """The item's built run (schema, cross-checks, certificate where required).
+
+    Raises:
+        ScenarioError: a sampled value the scenario rejects.
+    """
+    from ppfc_mj.api import build_checked
+
+    return build_checked(scenario_of(plan, item))
+
+
+def fly(spec: RunSpec, timeout_s: float) -> RunResult:
+    """:func:`ppfc_mj.simulate`, never recording, stopped by :class:`RunTimeout` past
+    ``timeout_s`` seconds of wall time."""
+    from ppfc_mj.api import simulate
+
+    deadline = time.perf_counter() + timeout_s
+
+    def guard(done: int, total: int) -> None:
+        if time.perf_counter() > deadline:
+            raise RunTimeout(f"past the per-run wall limit of {timeout_s:g} s at step "
+                             f"{done} of {total}")  # fmt: skip
+
+    return simulate(spec, progress=False, on_block=guard)
+
+
+def verdict_class(summary: dict[str, Any]) -> str:
+    """The row's verdict class from its summary (see the module docstring)."""
+    status = summary["status"]
+    if status in ("error", "diverged"):
+        return status
+    d, limit = summary["min_distance_m"], summary["safety_distance_m"]
+    if summary["collisions"] or (d is not None and d <= limit):
+        return "unsafe"
+    if summary["funnel_breaches"] or status == "stopped_on_breach":
+        return "breach"
+    return "safe" if status == "completed" and summary["safe"] else "error"
+
+
+def _worker() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def row_of(item: Item, result: RunResult, run_wall_s: float) -> dict[str, Any]:
+    """The item's row: its summary's metrics and verdict class (summarizes where not done)."""
+    from ppfc_mj.analysis.metrics import summarize
+
+    s = result.summary if result.summary is not None else summarize(result)
+    pair = s["min_distance_pair"] or (None, None)
+    network = s.get("network_output_max") or {}
+    metrics = {name: s.get(name) for name, _ in METRICS}
+    metrics.update(
+        min_distance_pair_i=pair[0], min_distance_pair_j=pair[1],
+        network_output_max_position_ms2=network.get("position_ms2"),
+        network_output_max_attitude_rads2=network.get("attitude_rads2"),
+        certificate_holds=(s.get("a_priori_certificate") or {}).get("holds"),
+        backend=result.spec.scenario.controller.backend, run_wall_s=run_wall_s, worker=_worker(),
+    )  # fmt: skip
+    return {**_head(item), "status": s["status"], "verdict": verdict_class(s),
+            "message": s["reason"] or "", "attempts": item.attempt, **metrics}  # fmt: skip
+
+
+def failed_row(item: Item, verdict: str, message: str, run_wall_s: float | None = None,
+               status: str | None = None) -> dict[str, Any]:  # fmt: skip
+    """A row without a run's summary (``error`` or ``timeout``): every metric empty."""
+    row = {**_head(item), "status": status or verdict, "verdict": verdict, "message": message,
+           "attempts": item.attempt, **{name: None for name, _ in METRICS}}  # fmt: skip
+    row.update(run_wall_s=run_wall_s, worker=_worker())
+    return row
+
+
+def _head(item: Item) -> dict[str, Any]:
+    return {"sample": item.sample, "controller": item.controller, "seed": item.seed,
+            "values": dict(item.values)}  # fmt: skip
+
+
+def run_item(plan: Plan, item: Item) -> dict[str, Any]:
+    """Build, fly and summarize one item into its row; every failure becomes a row.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C inside the run (the serial executor; workers ignore SIGINT).
+    """
+    _test_kill_hook(item)
+    t0 = time.perf_counter()
+    try:
+        spec = build_spec(plan, item)
+    except ScenarioError as exc:
+        return failed_row(item, "error", f"invalid sample: {exc}", time.perf_counter() - t0)
+    try:
+        result = fly(spec, plan.timeout_s)
+    except RunTimeout as exc:
+        return failed_row(item, "timeout", str(exc), time.perf_counter() - t0)
+    except Exception as exc:  # outside the loop (parts, summary): a bug, named in the row
+        return failed_row(item, "error", f"internal error: {type(exc).__name__}: {exc}",
+                          time.perf_counter() - t0)  # fmt: skip
+    if result.status == "interrupted":
+        raise KeyboardInterrupt(result.reason)
+    return row_of(item, result, time.perf_counter() - t0)
+
+
+def run_chunk(
+    plan: Plan, items: Sequence[Item], on_row: Callable[[dict[str, Any]], None] | None = None
+) -> list[dict[str, Any]]:
+    """The rows of several items, in order (the function every worker calls)."""
+    rows = []
+    for item in items:
+        rows.append(run_item(plan, item))
+        if on_row is not None:
+            on_row(rows[-1])
+    return rows
+
+
+def warm_up(plan: Plan, controllers: Sequence[str]) -> None:
+    """Load (or compile) each controller's kernel once: a few steps of the base scenario."""
+    from ppfc_mj.api import build_checked, simulate
+
+    for kind in controllers:
+        item = Item(0, kind, 0, (("duration", 0.01),))
+        try:
+            simulate(build_checked(scenario_of(plan, item)), progress=False)
+        except Exception:  # noqa: S110 - the real runs report whatever this would have met
+            pass
+
+
+def _test_kill_hook(item: Item) -> None:
+    """``PPFC_MJ_SWEEP_TEST_KILL=K[@A]``: SIGKILL this process on sample K (attempt A)."""
+    spec = os.environ.get(KILL_HOOK)
+    if not spec:
+        return
+    sample, _, attempt = spec.partition("@")
+    if int(sample) == item.sample and (not attempt or int(attempt) == item.attempt):
+        os.kill(os.getpid(), signal.SIGKILL)
