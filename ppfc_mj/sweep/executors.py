@@ -7,13 +7,14 @@ neither the executor nor the number of workers.
 
 The local pool is a standard :class:`concurrent.futures.ProcessPoolExecutor`, one item per task
 (runs last 0.1 s and more; a task costs well under a millisecond). Each worker ignores SIGINT
-(Ctrl-C is the parent's to handle), warms every controller's kernel once in its initializer and
-notes the item it is flying in a file of its own (``<tmp>/<pid>``). A worker that dies (SIGKILL,
-out of memory) breaks the pool: the others are terminated by the pool (they remove their note on
-SIGTERM), so the notes left name the item the dead worker was flying. That item is charged an
-attempt and the unfinished items go to a fresh pool; an item whose worker dies on its second
-attempt becomes an ``error`` row. Ctrl-C cancels the runs not started, waits for those in flight
-(their rows are kept; a second Ctrl-C abandons them) and raises KeyboardInterrupt.
+(Ctrl-C is the parent's to handle), warms a controller's kernel before its first run of it
+(:func:`ppfc_mj.sweep.runner.run_item`) and notes the item it is flying in a file of its own
+(``<tmp>/<pid>``). A worker that dies (SIGKILL, out of memory) breaks the pool: the others are
+terminated by the pool (they remove their note on SIGTERM), so the notes left name the item the
+dead worker was flying. That item is charged an attempt and the unfinished items go to a fresh
+pool; an item whose worker dies on its second attempt becomes an ``error`` row. Ctrl-C cancels
+the runs not started, waits for those in flight (their rows are kept; a second Ctrl-C abandons
+them) and raises KeyboardInterrupt.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ppfc_mj.errors import PpfcError
-from ppfc_mj.sweep.runner import failed_row, run_chunk, run_item, warm_up
+from ppfc_mj.sweep.runner import failed_row, run_chunk, run_item
 from ppfc_mj.sweep.spec import Item, Plan
 
 __all__ = ["EXECUTORS", "run_serial", "run_local", "died_twice", "SweepExecutorError"]
@@ -56,17 +57,25 @@ def died_twice(item: Item) -> dict[str, Any]:
 def run_serial(plan: Plan, items: Sequence[Item], controllers: Sequence[str],
                on_rows: OnRows) -> None:  # fmt: skip
     """Every item in this process, in order (Ctrl-C stops it after the rows written so far)."""
-    warm_up(plan, controllers)
     run_chunk(plan, items, on_row=lambda row: on_rows([row]))
 
 
+_PRELOAD = ["ppfc_mj.sweep.runner", "ppfc_mj.api", "ppfc_mj.sim.loop", "ppfc_mj.sim.compiled"]
+"""What the fork server imports once (MuJoCo, numba: seconds), so that each worker it forks,
+also after a worker died, starts in a fraction of a second."""
+
+
 def _context() -> multiprocessing.context.BaseContext:
-    """forkserver where there is one (no fork of a parent that may hold threads), else spawn."""
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    """forkserver where there is one (no fork of a parent that may hold threads; the server
+    preloads :data:`_PRELOAD`), else spawn."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(_PRELOAD)
+    return ctx
 
 
-def _init_worker(plan: Plan, controllers: Sequence[str], notes: str) -> None:
+def _init_worker(plan: Plan, notes: str) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     note = Path(notes) / str(os.getpid())
     _STATE.update(plan=plan, note=note)
@@ -76,7 +85,6 @@ def _init_worker(plan: Plan, controllers: Sequence[str], notes: str) -> None:
         os._exit(0)
 
     signal.signal(signal.SIGTERM, on_term)
-    warm_up(plan, controllers)
 
 
 def _pool_task(item: Item) -> dict[str, Any]:
@@ -113,8 +121,9 @@ def run_local(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_
             blind = 0 if culprits else blind + 1
             if blind > _MAX_BLIND_BREAKS:
                 raise SweepExecutorError(
-                    f"the pool's worker processes died {blind} times outside any run "
-                    "(at start-up?); try --executor serial to see why"
+                    f"the pool's worker processes died {blind} times outside any run (at "
+                    "start-up? a script that starts a sweep needs if __name__ == '__main__':); "
+                    "try --executor serial to see why"
                 )
             for key in sorted(culprits):
                 item = pending[key]
@@ -133,7 +142,7 @@ def _one_pool(plan: Plan, pending: dict[tuple[int, str], Item], controllers: Seq
     broken = False
     pool = ProcessPoolExecutor(
         min(workers, len(pending)), mp_context=_context(), initializer=_init_worker,
-        initargs=(plan, tuple(controllers), str(notes)),
+        initargs=(plan, str(notes)),
     )  # fmt: skip
     try:
         futures = {pool.submit(_pool_task, item): item.key for item in pending.values()}

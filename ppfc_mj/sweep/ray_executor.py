@@ -3,9 +3,9 @@ is given (and none is running in this process already).
 
 Ray is imported here only (``pip install 'ppfc-mj[ray]'``). The plan goes to the object store
 once; the items go out in chunks of several samples (runs of 0.1 s are short for a Ray task), all
-submitted at once and collected with ``ray.wait`` in batches. Each Ray worker process warms every
-controller's kernel once, on its first chunk. Tasks are not retried by Ray (``max_retries=0``):
-a chunk whose worker died is charged one attempt per item and its items go out again one per
+submitted at once and collected with ``ray.wait`` in batches. Each Ray worker process warms a
+controller's kernel once, before its first run of it. Ray retries no task (``max_retries=0``): a
+chunk whose worker died is charged one attempt per item and its items go out again one per
 task; a single item whose worker dies on its second attempt becomes an ``error`` row, as on the
 local pool. Every node needs ppfc-mj installed (the same version) and its numba cache warm or
 writable.
@@ -19,12 +19,10 @@ from dataclasses import replace
 from typing import Any
 
 from ppfc_mj.sweep.executors import OnRows, SweepExecutorError, died_twice
-from ppfc_mj.sweep.runner import failed_row, run_chunk, warm_up
+from ppfc_mj.sweep.runner import failed_row, run_chunk
 from ppfc_mj.sweep.spec import Item, Plan
 
 __all__ = ["run_ray", "import_ray", "chunk_size"]
-
-_WARM: set[str] = set()  # the controllers whose kernel this Ray worker process has loaded
 
 
 def import_ray():
@@ -43,12 +41,8 @@ def chunk_size(n_items: int, cpus: int) -> int:
     return max(1, min(16, math.ceil(n_items / (4 * max(1, cpus)))))
 
 
-def _chunk(plan: Plan, controllers: Sequence[str], items: Sequence[Item]) -> list[dict[str, Any]]:
-    """What a Ray task runs: warm up once per worker process, then the items' rows."""
-    todo = [c for c in controllers if c not in _WARM]
-    if todo:
-        warm_up(plan, todo)
-        _WARM.update(todo)
+def _chunk(plan: Plan, items: Sequence[Item]) -> list[dict[str, Any]]:
+    """What a Ray task runs: the items' rows (a worker process warms each kernel once)."""
     return run_chunk(plan, items)
 
 
@@ -76,7 +70,7 @@ def _run(ray, plan: Plan, items: Sequence[Item], controllers: Sequence[str],
     refs: dict[Any, list[Item]] = {}
 
     def submit(chunk: list[Item]) -> None:
-        refs[task.remote(plan_ref, tuple(controllers), chunk)] = chunk
+        refs[task.remote(plan_ref, chunk)] = chunk
 
     for start in range(0, len(items), size):
         submit(list(items[start : start + size]))

@@ -3,15 +3,17 @@ executor, write the rows as they finish, merge, aggregate, write the outputs."""
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ppfc_mj.sweep.executors import EXECUTORS, SweepExecutorError, run_local, run_serial
+from ppfc_mj.sweep.runner import KILL_HOOK
 from ppfc_mj.sweep.spec import Sweep, read_sweep
 from ppfc_mj.sweep.store import Store
 
@@ -112,14 +114,15 @@ def run_sweep(
 
 def _execute(executor, sweep: Sweep, items, on_rows, workers, address) -> None:
     controllers = sweep.controllers
+    plan = replace(sweep.plan, test_kill=os.environ.get(KILL_HOOK, ""))
     if executor == "serial":
-        run_serial(sweep.plan, items, controllers, on_rows)
+        run_serial(plan, items, controllers, on_rows)
     elif executor == "local":
-        run_local(sweep.plan, items, controllers, on_rows, workers)
+        run_local(plan, items, controllers, on_rows, workers)
     else:
         from ppfc_mj.sweep.ray_executor import run_ray
 
-        run_ray(sweep.plan, items, controllers, on_rows, workers, address)
+        run_ray(plan, items, controllers, on_rows, workers, address)
 
 
 def _finish(sweep: Sweep, store: Store, status: str, note: str, skipped: int, wall: float,

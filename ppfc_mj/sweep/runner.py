@@ -17,9 +17,10 @@ The verdict class of a row (:func:`verdict_class`), first match wins:
 - ``safe``: completed, and none of the above.
 
 Test hook (documented in docs/sweeps.md): when the environment variable
-``PPFC_MJ_SWEEP_TEST_KILL`` holds ``K`` (or ``K@A``), the worker process kills itself with
-SIGKILL when it starts sample ``K`` (only on attempt ``A``): how the tests show that a dead worker
-costs only its run.
+``PPFC_MJ_SWEEP_TEST_KILL`` of the process that starts the sweep holds ``K`` or ``K@A``
+(comma-separated, several), the worker process kills itself with SIGKILL when it starts sample
+``K`` (only on attempt ``A``): how the tests show that a dead worker costs only its run. It
+travels to the workers in the plan (:attr:`Plan.test_kill`), whatever the executor.
 """
 
 from __future__ import annotations
@@ -81,6 +82,9 @@ pair as two columns, the certificate's verdict), then where and how long it ran.
 WALL_COLUMNS = ("wall_time_s", "run_wall_s", "worker")
 """Columns that say how long and where a run took: the only ones that differ between two runs of
 the same sweep (on another executor, or another day)."""
+
+
+_WARM: set[tuple[str, str]] = set()  # (base scenario, controller) warmed in this process
 
 
 class RunTimeout(BaseException):
@@ -165,12 +169,16 @@ def _head(item: Item) -> dict[str, Any]:
 
 
 def run_item(plan: Plan, item: Item) -> dict[str, Any]:
-    """Build, fly and summarize one item into its row; every failure becomes a row.
+    """Build, fly and summarize one item into its row; every failure becomes a row. The first
+    run of a controller in a process warms its kernel first (:func:`warm_up`).
 
     Raises:
         KeyboardInterrupt: Ctrl-C inside the run (the serial executor; workers ignore SIGINT).
     """
-    _test_kill_hook(item)
+    if plan.test_kill:
+        _test_kill_hook(plan.test_kill, item)
+    if (plan.base_file, item.controller) not in _WARM:  # not counted in the run's wall time
+        warm_up(plan, [item.controller])
     t0 = time.perf_counter()
     try:
         spec = build_spec(plan, item)
@@ -201,10 +209,12 @@ def run_chunk(
 
 
 def warm_up(plan: Plan, controllers: Sequence[str]) -> None:
-    """Load (or compile) each controller's kernel once: a few steps of the base scenario."""
+    """Load (or compile) each controller's kernel: a few steps of the base scenario. Each process
+    does it once per controller, before its first run of that controller (:func:`run_item`)."""
     from ppfc_mj.api import build_checked, simulate
 
     for kind in controllers:
+        _WARM.add((plan.base_file, kind))
         item = Item(0, kind, 0, (("duration", 0.01),))
         try:
             simulate(build_checked(scenario_of(plan, item)), progress=False)
@@ -212,11 +222,9 @@ def warm_up(plan: Plan, controllers: Sequence[str]) -> None:
             pass
 
 
-def _test_kill_hook(item: Item) -> None:
-    """``PPFC_MJ_SWEEP_TEST_KILL=K[@A]``: SIGKILL this process on sample K (attempt A)."""
-    spec = os.environ.get(KILL_HOOK)
-    if not spec:
-        return
-    sample, _, attempt = spec.partition("@")
-    if int(sample) == item.sample and (not attempt or int(attempt) == item.attempt):
-        os.kill(os.getpid(), signal.SIGKILL)
+def _test_kill_hook(spec: str, item: Item) -> None:
+    """``K[@A],...``: SIGKILL this process on sample K (on attempt A only, where given)."""
+    for part in spec.split(","):
+        sample, _, attempt = part.strip().partition("@")
+        if int(sample) == item.sample and (not attempt or int(attempt) == item.attempt):
+            os.kill(os.getpid(), signal.SIGKILL)

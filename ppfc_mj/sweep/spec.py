@@ -83,6 +83,7 @@ class Plan:
     base_data: dict[str, Any]
     controller_sets: dict[str, tuple[tuple[str, Any], ...]]
     timeout_s: float
+    test_kill: str = ""  # the test hook of ppfc_mj.sweep.runner (read in the parent)
 
 
 @dataclass
