@@ -2,7 +2,8 @@
 
 ``sweep.png``: first the minimum-distance histogram of each controller with the safety distance
 as a line, then one panel per ``vary`` key with each controller's safe fraction (Wilson 95 %
-bars) against it: numbers in up to eight bins of equal width, a ``jitter`` key against the size
+bars; dashed, open markers: the fraction that kept the separation, ``safe`` or ``breach``) against
+it: numbers in up to eight bins of equal width, a ``jitter`` key against the size
 of the displacement ``|value - base|``, a ``choice`` or ``grid`` key per value.
 
 ``sweep.html``: one self-contained page (no network): the aggregates, the picture and every row
@@ -53,12 +54,16 @@ def _base(sweep: Sweep, key: str) -> Any:
     return node
 
 
-def _fraction(rows: list[dict[str, Any]]) -> tuple[float, float, float] | None:
+def _fraction(
+    rows: list[dict[str, Any]], good: tuple[str, ...]
+) -> tuple[float, float, float] | None:
+    """The fraction of decided rows whose verdict is in ``good``, less and plus its Wilson 95 %."""
     decided = [r for r in rows if r["verdict"] in DECIDED]
-    interval = wilson(sum(r["verdict"] == "safe" for r in decided), len(decided))
+    k = sum(r["verdict"] in good for r in decided)
+    interval = wilson(k, len(decided))
     if interval is None:
         return None
-    p = sum(r["verdict"] == "safe" for r in decided) / len(decided)
+    p = k / len(decided)
     return p, p - interval[0], interval[1] - p
 
 
@@ -123,17 +128,20 @@ def _fraction_panel(ax, sweep: Sweep, rows: list[dict[str, Any]], key: str) -> N
                        [r for r, k in zip(mine, idx, strict=True) if k == i])
                       for i in range(len(edges) - 1)]  # fmt: skip
             shift = (j - (len(sweep.controllers) - 1) / 2) * (edges[1] - edges[0]) * 0.08
-        pts = [(x + shift, f) for x, g in groups if (f := _fraction(g)) is not None]
-        if pts:
-            ax.errorbar([p[0] for p in pts], [p[1][0] for p in pts],
-                        yerr=[[p[1][1] for p in pts], [p[1][2] for p in pts]], fmt="o-",
-                        color=colour, ms=4, capsize=2, lw=1, label=c)  # fmt: skip
+        for good, style, label in (("safe",), "o-", c), (("safe", "breach"), "s--", None):
+            pts = [(x + shift, f) for x, g in groups if (f := _fraction(g, good)) is not None]
+            if pts:
+                ax.errorbar([p[0] for p in pts], [p[1][0] for p in pts],
+                            yerr=[[p[1][1] for p in pts], [p[1][2] for p in pts]], fmt=style,
+                            color=colour, ms=4, capsize=2, lw=1, label=label,
+                            alpha=1.0 if label else 0.45,
+                            mfc=colour if label else "none")  # fmt: skip
     if labels is not None:
         ax.set_xticks(range(len(labels)), [t if len(t) < 18 else t[:16] + ".." for t in labels],
                       fontsize=7, rotation=20)  # fmt: skip
     ax.set_ylim(-0.03, 1.03)
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("safe fraction")
+    ax.set_ylabel("safe fraction (dashed: separation kept)")
     ax.legend(fontsize=8)
 
 
