@@ -27,7 +27,9 @@ EPILOG = (
     "the closed loop of controller K (ppfc, another shipped kind, or module:Class) on the same "
     "runs. Targets: closed/bare <= 2.5x at 4 drones and "
     "<= 1.5x at 64 (--world: <= 3x at 4); recording <= +20 % of the closed loop on paper.yaml "
-    "(40 s); paper.yaml end to end <= 3 s."
+    "(40 s); paper.yaml end to end <= 3 s. --sweep measures a Monte-Carlo sweep instead: the "
+    "local pool and Ray against the same runs flown serially in one process "
+    "(ppfc_mj.bench.sweep; Ray only inside a loopback-only network namespace: .ci/loopback)."
 )
 
 
@@ -71,10 +73,17 @@ def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) 
         action="store_true",
         help="exit 1 when a measured target is missed (default: exit 0, a measurement)",
     )
+    from ppfc_mj.bench.sweep import add_sweep_arguments
+
+    add_sweep_arguments(p)
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Measure, print each row as it comes, then the rest; exit status per ``--check``."""
+    if args.sweep:  # ppfc-mj bench --sweep: ppfc_mj.bench.sweep
+        from ppfc_mj.bench.sweep import run_from_args as sweep_benchmark
+
+        return sweep_benchmark(args)
     printed = []
 
     def show(row: dict) -> None:

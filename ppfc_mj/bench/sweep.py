@@ -1,0 +1,221 @@
+"""``ppfc-mj bench --sweep``: a sweep's throughput on the local pool and on Ray, against the same
+runs flown serially in one process, and the sweep's own overhead per run.
+
+The runs are the first ``--sweep-samples`` samples of ``--sweep-file`` (default
+``sweeps/paper_robustness.yaml``), every controller of it: ``K`` runs. Measured in one process:
+
+- ``serial``: each run's spec built and flown by :func:`ppfc_mj.simulate`, one after the other
+  (kernels warm), the plain loop a user would write;
+- ``sweep_serial``: the same runs through the sweep (``--executor serial``: rows, shards, the
+  merge, aggregates, worst samples; no plots). The overhead per run beyond ``simulate`` is its
+  time per run (from its first row to its last, over ``K - 1``: building the spec, the row, the
+  shard, the progress) less the time of one ``simulate`` call of the plain loop, over the
+  latter; ``overhead_whole_sweep`` also counts what a sweep does once (planning the items, the
+  merge, the aggregates, the worst samples). The two alternate ``--repeat`` times and the
+  fastest of each counts (the rest is other load on a shared machine);
+- ``local``: the same sweep on the local pool of ``--workers`` processes (fork server start and
+  each worker's warm-up included: what a user waits for);
+- ``ray``: on a local Ray of ``--workers`` CPUs, ``ray.init`` included; measured only inside a
+  loopback-only network namespace (``.ci/loopback ppfc-mj bench --sweep``), where a local Ray
+  binds 127.0.0.1, else reported as not measured.
+
+Each executor's ``runs_per_s`` is ``K`` over its wall time; ``steady_runs_per_s`` counts from its
+first row to its last (start-up left out). Targets: local >= 1.7x serial on 2 cores, Ray within
+25 % of the local pool, overhead < 10 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_SWEEP = ROOT / "sweeps" / "paper_robustness.yaml"
+TARGETS = {"local_vs_serial_min": 1.7, "ray_vs_local_min": 0.75, "overhead_max": 0.10}
+
+__all__ = ["run_sweep_benchmark", "run_from_args", "add_sweep_arguments", "DEFAULT_SWEEP"]
+
+
+def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--sweep",
+        action="store_true",
+        help="measure a sweep's throughput instead (local pool, Ray, serial)",
+    )
+    p.add_argument(
+        "--sweep-file",
+        type=Path,
+        default=DEFAULT_SWEEP,
+        metavar="FILE",
+        help="the sweep to measure (default sweeps/paper_robustness.yaml)",
+    )
+    p.add_argument(
+        "--sweep-samples",
+        type=int,
+        default=40,
+        metavar="K",
+        help="its first K samples, every controller (default 40)",
+    )
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="pool processes and Ray CPUs (default: every core)")  # fmt: skip
+
+
+def _loopback_only() -> bool:
+    import socket
+
+    return [name for _, name in socket.if_nameindex()] == ["lo"]
+
+
+def _limited(path: Path, samples: int, folder: Path) -> Path:
+    """A copy of the sweep file with ``samples`` samples and its base as an absolute path."""
+    from ppfc_mj.scenario.load import read_yaml
+
+    data, _ = read_yaml(path)
+    data["samples"] = min(samples, data["samples"])
+    data["base"] = str((path.parent / data["base"]).resolve())
+    out = folder / path.name
+    out.write_text(json.dumps(data))  # JSON is YAML
+    return out
+
+
+def _serial(sweep) -> tuple[float, float]:
+    """(wall of the plain loop, sum of its simulate calls), kernels warmed first."""
+    from ppfc_mj.api import simulate
+    from ppfc_mj.sweep.runner import build_spec, warm_up
+
+    warm_up(sweep.plan, sweep.controllers)
+    t0, sim = time.perf_counter(), 0.0
+    for item in sweep.items():
+        spec = build_spec(sweep.plan, item)
+        t1 = time.perf_counter()
+        simulate(spec, progress=False)
+        sim += time.perf_counter() - t1
+    return time.perf_counter() - t0, sim
+
+
+def _timed_sweep(sweep, folder: Path, executor: str, workers: int | None) -> dict[str, Any]:
+    from ppfc_mj.sweep import run_sweep
+
+    stamps: list[float] = []
+    t0 = time.perf_counter()
+    run_sweep(
+        sweep,
+        folder,
+        executor=executor,
+        workers=workers,
+        force=True,
+        plots=False,
+        on_progress=lambda done, total, counts: stamps.append(time.perf_counter()),
+    )
+    wall = time.perf_counter() - t0  # fmt: skip
+    n = len(sweep.items())
+    steady = (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 1 else None
+    return {"wall_s": round(wall, 3), "runs_per_s": round(n / wall, 3),
+            "steady_runs_per_s": None if steady is None else round(steady, 3),
+            "first_row_s": round(stamps[0] - t0, 3) if stamps else None,
+            "after_last_row_s": round(t0 + wall - stamps[-1], 3) if stamps else None,
+            "per_run_s": None if steady is None else 1.0 / steady}  # fmt: skip
+
+
+def run_sweep_benchmark(path: Path = DEFAULT_SWEEP, samples: int = 40, workers: int | None = None,
+                        repeat: int = 2, ray: bool | None = None) -> dict[str, Any]:  # fmt: skip
+    """Measure (see the module docstring); ``ray=None``: only in a loopback-only namespace."""
+    from ppfc_mj.sweep import read_sweep
+
+    workers = workers or os.cpu_count() or 1
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        sweep = read_sweep(_limited(path, samples, folder))
+        n = len(sweep.items())
+        serial, sim, swept = [], [], []
+        for k in range(max(1, repeat)):
+            wall, s = _serial(sweep)
+            serial.append(wall)
+            sim.append(s)
+            swept.append(_timed_sweep(sweep, folder / f"serial{k}", "serial", None))
+        t_serial = min(serial)
+        fastest = min(swept, key=lambda m: m["wall_s"])
+        per_run = min(m["per_run_s"] for m in swept if m["per_run_s"] is not None)
+        sim_per_run = min(sim) / n
+        report: dict[str, Any] = {
+            "sweep": str(path), "samples": sweep.config.samples,
+            "controllers": list(sweep.controllers), "runs": n, "workers": workers,
+            "duration_s": sweep.plan.base_data["duration"],
+            "serial": {"wall_s": round(t_serial, 3), "runs_per_s": round(n / t_serial, 3),
+                       "simulate_s": round(min(sim), 3)},
+            "sweep_serial": {k: v for k, v in fastest.items() if k != "per_run_s"},
+            "simulate_per_run_s": round(sim_per_run, 5),
+            "sweep_per_run_s": round(per_run, 5),
+            "overhead_per_run": round(per_run / sim_per_run - 1, 4),
+            "overhead_whole_sweep": round(fastest["wall_s"] / min(sim) - 1, 4),
+            "local": _timed_sweep(sweep, folder / "local", "local", workers),
+        }  # fmt: skip
+        if ray is None:
+            ray = _loopback_only()
+        if ray:
+            report["ray"] = _timed_sweep(sweep, folder / "ray", "ray", workers)
+        else:
+            report["ray"] = {"not_measured": "a local Ray here needs a loopback-only network "
+                             "namespace: .ci/loopback ppfc-mj bench --sweep"}  # fmt: skip
+    local = report["local"]
+    report["local_vs_serial"] = round(local["runs_per_s"] / report["serial"]["runs_per_s"], 3)
+    if "runs_per_s" in report["ray"]:
+        report["ray_vs_local"] = round(report["ray"]["runs_per_s"] / local["runs_per_s"], 3)
+        report["ray_vs_local_steady"] = round(
+            report["ray"]["steady_runs_per_s"] / local["steady_runs_per_s"], 3)  # fmt: skip
+    report["targets"] = _targets(report)
+    report["machine"] = {"cpus": os.cpu_count(), "load_1min": round(os.getloadavg()[0], 2)}
+    return report
+
+
+def _targets(r: dict[str, Any]) -> dict[str, Any]:
+    out = {
+        "local_vs_serial": {"value": r["local_vs_serial"], "min": TARGETS["local_vs_serial_min"],
+                            "met": r["local_vs_serial"] >= TARGETS["local_vs_serial_min"]},
+        "overhead_per_run": {"value": r["overhead_per_run"], "max": TARGETS["overhead_max"],
+                             "met": r["overhead_per_run"] < TARGETS["overhead_max"]},
+    }  # fmt: skip
+    if "ray_vs_local" in r:
+        out["ray_vs_local"] = {"value": r["ray_vs_local"], "min": TARGETS["ray_vs_local_min"],
+                               "met": r["ray_vs_local"] >= TARGETS["ray_vs_local_min"]}  # fmt: skip
+    return out
+
+
+def format_report(r: dict[str, Any]) -> str:
+    machine = r["machine"]
+    lines = [f"sweep benchmark: {r['runs']} runs ({r['samples']} samples x "
+             f"{', '.join(r['controllers'])}, {r['duration_s']:g} s flights), {r['workers']} "
+             f"workers, {machine['cpus']} CPUs (load {machine['load_1min']})"]  # fmt: skip
+    lines.append(f"  per run: simulate {r['simulate_per_run_s'] * 1e3:.1f} ms, in the sweep "
+                 f"{r['sweep_per_run_s'] * 1e3:.1f} ms; whole serial sweep "
+                 f"{r['overhead_whole_sweep']:+.1%} over its simulate calls")  # fmt: skip
+    for name in ("serial", "sweep_serial", "local", "ray"):
+        m = r[name]
+        if "not_measured" in m:
+            lines.append(f"  {name:<13} not measured: {m['not_measured']}")
+            continue
+        steady = m.get("steady_runs_per_s")
+        lines.append(f"  {name:<13} {m['wall_s']:8.2f} s  {m['runs_per_s']:7.2f} runs/s"
+                     + (f"  (steady {steady:.2f} runs/s)" if steady else ""))  # fmt: skip
+    for name, t in r["targets"].items():
+        bound = f">= {t['min']}" if "min" in t else f"< {t['max']}"
+        lines.append(f"  target {name}: {t['value']} ({bound}): {'met' if t['met'] else 'MISSED'}")
+    return "\n".join(lines)
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """``ppfc-mj bench --sweep``: measure, print, write ``--json``; exit 0 (1 with ``--check``
+    and a missed target)."""
+    report = run_sweep_benchmark(args.sweep_file, args.sweep_samples, args.workers, args.repeat)
+    print(format_report(report))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    missed = [name for name, t in report["targets"].items() if not t["met"]]
+    return 1 if args.check and missed else 0
