@@ -136,7 +136,9 @@ def _fraction_panel(ax, sweep: Sweep, rows: list[dict[str, Any]], key: str) -> N
                             color=colour, ms=4, capsize=2, lw=1, label=label,
                             alpha=1.0 if label else 0.45,
                             mfc=colour if label else "none")  # fmt: skip
-    if labels is not None:
+    if labels is None:
+        ax.locator_params(axis="x", nbins=5)
+    else:
         ax.set_xticks(range(len(labels)), [t if len(t) < 18 else t[:16] + ".." for t in labels],
                       fontsize=7, rotation=20)  # fmt: skip
     ax.set_ylim(-0.03, 1.03)
