@@ -4,24 +4,21 @@ runs flown serially in one process, and the sweep's own overhead per run.
 The runs are the first ``--sweep-samples`` samples of ``--sweep-file`` (default
 ``sweeps/paper_robustness.yaml``), every controller of it: ``K`` runs. Measured in one process:
 
-- ``serial``: each run's spec built and flown by :func:`ppfc_mj.simulate`, one after the other
-  (kernels warm), the plain loop a user would write;
-- ``sweep_serial``: the same runs through the sweep (``--executor serial``: rows, shards, the
-  merge, aggregates, worst samples; no plots). The overhead per run beyond ``simulate`` is its
-  time per run (from its first row to its last, over ``K - 1``: building the spec, the row, the
-  shard, the progress) less the time of one ``simulate`` call of the plain loop, over the
-  latter; ``overhead_whole_sweep`` also counts what a sweep does once (planning the items, the
-  merge, the aggregates, the worst samples). The two alternate ``--repeat`` times and the
-  fastest of each counts (the rest is other load on a shared machine);
-- ``local``: the same sweep on the local pool of ``--workers`` processes (fork server start and
-  each worker's warm-up included: what a user waits for);
-- ``ray``: on a local Ray of ``--workers`` CPUs, ``ray.init`` included; measured only inside a
-  loopback-only network namespace (``.ci/loopback ppfc-mj bench --sweep``), where a local Ray
-  binds 127.0.0.1, else reported as not measured.
+- ``overhead_per_run``: for each of the ``K`` runs, alternately (the order swapped every run),
+  one ``simulate`` call of its built spec and the sweep's own path for it (build the spec, fly,
+  summarize, make the row, write its shard: :func:`ppfc_mj.sweep.runner.run_item` and
+  :meth:`ppfc_mj.sweep.store.Store.add`); the sweep's total over ``simulate``'s, less 1;
+- throughput, ``--repeat`` rounds (fastest of each kept: the rest is other load on a shared
+  machine), each round in turn: ``serial``, the plain loop a user would write (each spec built
+  and flown by :func:`ppfc_mj.simulate`, kernels warm); ``local``, the sweep on the local pool of
+  ``--workers`` processes (no plots; the pool's start and each worker's warm-up included: what
+  a user waits for); ``ray``, the sweep on a local Ray of ``--workers`` CPUs, ``ray.init``
+  included, measured only inside a loopback-only network namespace (``.ci/loopback ppfc-mj
+  bench --sweep``), where a local Ray binds 127.0.0.1, else reported as not measured.
 
-Each executor's ``runs_per_s`` is ``K`` over its wall time; ``steady_runs_per_s`` counts from its
-first row to its last (start-up left out). Targets: local >= 1.7x serial on 2 cores, Ray within
-25 % of the local pool, overhead < 10 %.
+Each executor's ``runs_per_s`` is ``K`` over its wall time; ``steady_runs_per_s`` counts the rows
+from its first batch of rows to its last (start-up left out). Targets: local >= 1.7x serial on
+2 cores, Ray within 25 % of the local pool (``ray_vs_local >= 0.75``), overhead < 10 %.
 """
 
 from __future__ import annotations
@@ -83,25 +80,47 @@ def _limited(path: Path, samples: int, folder: Path) -> Path:
     return out
 
 
-def _serial(sweep) -> tuple[float, float]:
-    """(wall of the plain loop, sum of its simulate calls), kernels warmed first."""
+def _overhead(sweep, folder: Path) -> dict[str, Any]:
+    """Per run, alternately: ``simulate`` alone and the sweep's path (run_item + its shard)."""
+    from ppfc_mj.api import simulate
+    from ppfc_mj.sweep.runner import build_spec, run_item, warm_up
+    from ppfc_mj.sweep.store import Store
+
+    warm_up(sweep.plan, sweep.controllers)
+    store = Store(folder, sweep, force=True)
+    sim = swept = 0.0
+    for k, item in enumerate(sweep.items()):
+        spec = build_spec(sweep.plan, item)
+        for part in ("sim", "sweep") if k % 2 == 0 else ("sweep", "sim"):
+            t0 = time.perf_counter()
+            if part == "sim":
+                simulate(spec, progress=False)
+                sim += time.perf_counter() - t0
+            else:
+                store.add([run_item(sweep.plan, item)])
+                swept += time.perf_counter() - t0
+    n = len(sweep.items())
+    return {"simulate_per_run_s": round(sim / n, 5), "sweep_per_run_s": round(swept / n, 5),
+            "overhead_per_run": round(swept / sim - 1, 4)}  # fmt: skip
+
+
+def _serial(sweep) -> dict[str, Any]:
+    """The plain loop: each spec built and flown, kernels warmed first."""
     from ppfc_mj.api import simulate
     from ppfc_mj.sweep.runner import build_spec, warm_up
 
     warm_up(sweep.plan, sweep.controllers)
-    t0, sim = time.perf_counter(), 0.0
+    t0 = time.perf_counter()
     for item in sweep.items():
-        spec = build_spec(sweep.plan, item)
-        t1 = time.perf_counter()
-        simulate(spec, progress=False)
-        sim += time.perf_counter() - t1
-    return time.perf_counter() - t0, sim
+        simulate(build_spec(sweep.plan, item), progress=False)
+    wall = time.perf_counter() - t0
+    return {"wall_s": round(wall, 3), "runs_per_s": round(len(sweep.items()) / wall, 3)}
 
 
 def _timed_sweep(sweep, folder: Path, executor: str, workers: int | None) -> dict[str, Any]:
     from ppfc_mj.sweep import run_sweep
 
-    stamps: list[float] = []
+    stamps: list[tuple[float, int]] = []
     t0 = time.perf_counter()
     run_sweep(
         sweep,
@@ -110,16 +129,16 @@ def _timed_sweep(sweep, folder: Path, executor: str, workers: int | None) -> dic
         workers=workers,
         force=True,
         plots=False,
-        on_progress=lambda done, total, counts: stamps.append(time.perf_counter()),
+        on_progress=lambda done, total, counts: stamps.append((time.perf_counter(), done)),
     )
-    wall = time.perf_counter() - t0  # fmt: skip
+    wall = time.perf_counter() - t0
     n = len(sweep.items())
-    steady = (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 1 else None
+    (t_first, n_first), (t_last, n_last) = stamps[0], stamps[-1]
+    steady = (n_last - n_first) / (t_last - t_first) if t_last > t_first else None
     return {"wall_s": round(wall, 3), "runs_per_s": round(n / wall, 3),
             "steady_runs_per_s": None if steady is None else round(steady, 3),
-            "first_row_s": round(stamps[0] - t0, 3) if stamps else None,
-            "after_last_row_s": round(t0 + wall - stamps[-1], 3) if stamps else None,
-            "per_run_s": None if steady is None else 1.0 / steady}  # fmt: skip
+            "first_rows_s": round(t_first - t0, 3),
+            "after_last_row_s": round(t0 + wall - t_last, 3)}  # fmt: skip
 
 
 def run_sweep_benchmark(path: Path = DEFAULT_SWEEP, samples: int = 40, workers: int | None = None,
@@ -128,40 +147,28 @@ def run_sweep_benchmark(path: Path = DEFAULT_SWEEP, samples: int = 40, workers: 
     from ppfc_mj.sweep import read_sweep
 
     workers = workers or os.cpu_count() or 1
+    if ray is None:
+        ray = _loopback_only()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         sweep = read_sweep(_limited(path, samples, folder))
         n = len(sweep.items())
-        serial, sim, swept = [], [], []
-        for k in range(max(1, repeat)):
-            wall, s = _serial(sweep)
-            serial.append(wall)
-            sim.append(s)
-            swept.append(_timed_sweep(sweep, folder / f"serial{k}", "serial", None))
-        t_serial = min(serial)
-        fastest = min(swept, key=lambda m: m["wall_s"])
-        per_run = min(m["per_run_s"] for m in swept if m["per_run_s"] is not None)
-        sim_per_run = min(sim) / n
         report: dict[str, Any] = {
             "sweep": str(path), "samples": sweep.config.samples,
             "controllers": list(sweep.controllers), "runs": n, "workers": workers,
-            "duration_s": sweep.plan.base_data["duration"],
-            "serial": {"wall_s": round(t_serial, 3), "runs_per_s": round(n / t_serial, 3),
-                       "simulate_s": round(min(sim), 3)},
-            "sweep_serial": {k: v for k, v in fastest.items() if k != "per_run_s"},
-            "simulate_per_run_s": round(sim_per_run, 5),
-            "sweep_per_run_s": round(per_run, 5),
-            "overhead_per_run": round(per_run / sim_per_run - 1, 4),
-            "overhead_whole_sweep": round(fastest["wall_s"] / min(sim) - 1, 4),
-            "local": _timed_sweep(sweep, folder / "local", "local", workers),
+            "duration_s": sweep.plan.base_data["duration"], "repeat": repeat,
+            **_overhead(sweep, folder / "overhead"),
         }  # fmt: skip
-        if ray is None:
-            ray = _loopback_only()
-        if ray:
-            report["ray"] = _timed_sweep(sweep, folder / "ray", "ray", workers)
-        else:
-            report["ray"] = {"not_measured": "a local Ray here needs a loopback-only network "
-                             "namespace: .ci/loopback ppfc-mj bench --sweep"}  # fmt: skip
+        rounds: dict[str, list[dict[str, Any]]] = {"serial": [], "local": [], "ray": []}
+        for k in range(max(1, repeat)):
+            rounds["serial"].append(_serial(sweep))
+            rounds["local"].append(_timed_sweep(sweep, folder / f"local{k}", "local", workers))
+            if ray:
+                rounds["ray"].append(_timed_sweep(sweep, folder / f"ray{k}", "ray", workers))
+    for name, measured in rounds.items():
+        report[name] = min(measured, key=lambda m: m["wall_s"]) if measured else {
+            "not_measured": "a local Ray here needs a loopback-only network namespace: "
+            ".ci/loopback ppfc-mj bench --sweep"}  # fmt: skip
     local = report["local"]
     report["local_vs_serial"] = round(local["runs_per_s"] / report["serial"]["runs_per_s"], 3)
     if "runs_per_s" in report["ray"]:
@@ -191,10 +198,9 @@ def format_report(r: dict[str, Any]) -> str:
     lines = [f"sweep benchmark: {r['runs']} runs ({r['samples']} samples x "
              f"{', '.join(r['controllers'])}, {r['duration_s']:g} s flights), {r['workers']} "
              f"workers, {machine['cpus']} CPUs (load {machine['load_1min']})"]  # fmt: skip
-    lines.append(f"  per run: simulate {r['simulate_per_run_s'] * 1e3:.1f} ms, in the sweep "
-                 f"{r['sweep_per_run_s'] * 1e3:.1f} ms; whole serial sweep "
-                 f"{r['overhead_whole_sweep']:+.1%} over its simulate calls")  # fmt: skip
-    for name in ("serial", "sweep_serial", "local", "ray"):
+    lines.append(f"  per run: simulate {r['simulate_per_run_s'] * 1e3:.1f} ms, the sweep's path "
+                 f"{r['sweep_per_run_s'] * 1e3:.1f} ms")  # fmt: skip
+    for name in ("serial", "local", "ray"):
         m = r[name]
         if "not_measured" in m:
             lines.append(f"  {name:<13} not measured: {m['not_measured']}")
