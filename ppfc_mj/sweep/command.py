@@ -72,11 +72,13 @@ def run_from_args(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"sweep-{sweep.name}"
     for note in sweep.notes:
         print(f"ppfc-mj sweep: {note}", file=sys.stderr)
-    workers = 1 if args.executor == "serial" else args.workers or os.cpu_count()
+    where = {"serial": "this process", "local": f"{args.workers or os.cpu_count()} workers",
+             "ray": f"Ray at {args.address}" if args.address else
+             f"a local Ray of {args.workers or os.cpu_count()} CPUs"}[args.executor]  # fmt: skip
     print(
         f"ppfc-mj sweep: {sweep.name}: {sweep.config.samples} samples x "
         f"{len(sweep.controllers)} controller(s) ({', '.join(sweep.controllers)}) on "
-        f"{args.executor} ({workers} workers) into {out}",
+        f"{args.executor} ({where}) into {out}",
         file=sys.stderr,
         flush=True,
     )

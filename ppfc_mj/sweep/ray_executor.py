@@ -14,6 +14,7 @@ writable.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
@@ -51,8 +52,9 @@ def run_ray(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_ro
     """Every item on Ray; ``workers`` caps the CPUs of a local Ray started here."""
     ray = import_ray()
     started = not ray.is_initialized()
-    if started:
-        ray.init(address=address, num_cpus=workers if address is None else None,
+    if started:  # a local Ray of `workers` CPUs, unless an address (or RAY_ADDRESS) names one
+        local = address is None and not os.environ.get("RAY_ADDRESS")
+        ray.init(address=address, num_cpus=workers if local else None,
                  include_dashboard=False, log_to_driver=False)  # fmt: skip
     try:
         _run(ray, plan, items, controllers, on_rows)

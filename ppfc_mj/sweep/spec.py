@@ -98,19 +98,23 @@ class Sweep:
     columns: tuple[ValueColumn, ...]
     fingerprint: str
     notes: list[str] = field(default_factory=list)
+    _items: list[Item] | None = field(default=None, repr=False, compare=False)
 
     @property
     def paired(self) -> bool:
         return len(self.controllers) > 1
 
     def items(self) -> list[Item]:
-        """Every (sample, controller), sorted by sample, then the controllers' order."""
-        out = []
-        for k in range(self.config.samples):
-            values = tuple(sample_values(self.config, k, self.plan.base_data).items())
-            seed = sample_seed(self.config.seed, k)
-            out += [Item(k, c, seed, values) for c in self.controllers]
-        return out
+        """Every (sample, controller), sorted by sample, then the controllers' order (the
+        scenario seed is the sample's, or its value of a varied ``seed``)."""
+        if self._items is None:
+            out = []
+            for k in range(self.config.samples):
+                values = sample_values(self.config, k, self.plan.base_data)
+                seed = values.get("seed", sample_seed(self.config.seed, k))
+                out += [Item(k, c, seed, tuple(values.items())) for c in self.controllers]
+            self._items = out
+        return list(self._items)
 
 
 def sample_stream(seed: int, k: int) -> np.random.SeedSequence:
