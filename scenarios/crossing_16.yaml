@@ -6,7 +6,8 @@ description: >-
   jerk): drone i of one line flies head-on at drone i of the other, whose lane is only 0.1 m to
   the side, through each other's slots. Unfiltered, all eight pairs collide near the middle at
   t = 3.5 s. With the CBF safety filter the pairs brake and slide past each other (the 0.1 m
-  offset gives the barrier a sideways normal) and every pair stays 0.3 m apart. Every drone is
+  offset gives the barrier a sideways normal) and every pair stays 0.3 m apart (D_s = 0.278 m by
+  the filter's rule; measured 0.324 m). Every drone is
   pinned to its own slot (H = I); the funnel is wide (rho_inf = 1 m) because sliding past needs
   a detour.
 duration: 10.0

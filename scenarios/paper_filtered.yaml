@@ -3,9 +3,10 @@ name: paper_filtered
 description: >-
   paper.yaml (the paper's Tables 1 and 2, its gains, rho0 = 2.5) with the CBF safety filter
   between the controller's thrust vector and the attitude: every pair keeps the braking-distance
-  barrier of Wang, Ames and Egerstedt (2017) for D_s = 0.3 m. Unfiltered, the leader and
-  follower 1 touch at t = 0.6 s (0.245 m); filtered the closest pair stays at 0.34 m, no
-  contact, no funnel breach, and the position MSE after 5 s is unchanged to 0.01 %.
+  barrier of Wang, Ames and Egerstedt (2017) for D_s = 0.278 m (the rule: safety.distance plus
+  the lag margin 2 A tau^2). Unfiltered, the leader and follower 1 touch at t = 0.6 s
+  (0.245 m); filtered the closest pair stays at 0.299 m, no contact, no funnel breach, and the
+  position MSE after 5 s is unchanged to 0.1 %.
 reproduces: paper             # print the paper's Table 3 beside the measured values
 duration: 40.0
 seed: 0
@@ -44,9 +45,9 @@ controller:
   network: {enabled: true, scale: 250, gamma: 1, leakage: 2}
   command_filter: {natural_frequency: 50, damping: 1.0}
 safety: {distance: 0.25}
-safety_filter: {kind: cbf}    # defaults: D_s 0.3 m, brake 3 m/s^2, gamma 10 s/m^2, range 2 m
+safety_filter: {kind: cbf}    # the rules' defaults: D_s 0.278 m, brake 4.41 m/s^2, gamma 16.7 s/m^2
 logging: {rate: 100}
 expect:
   safe: true
-  min_distance_m: {min: 0.3}
+  min_distance_m: {min: 0.278}  # D_s: the line the barrier keeps
   funnel_breaches: {max: 0}

@@ -5,7 +5,8 @@ description: >-
   t = 3 s the offsets change to a V (0.8 m steps, 45 degrees) over 4 s along a minimum-jerk
   profile (formation_schedule); drones 1 and 2 cross the line to their wings. At t = 9 s drone 4
   leaves the formation and lands over 3 s where its slot was. The funnel is kept across both
-  switches; the CBF safety filter keeps every pair 0.3 m apart.
+  switches; the CBF safety filter keeps every pair D_s = 0.278 m apart (it does not act here:
+  the closest pair stays 0.65 m apart).
 duration: 14.0
 seed: 0
 physics: {timestep: 0.001, control_rate: 1000}

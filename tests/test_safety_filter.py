@@ -132,7 +132,8 @@ def test_the_filter_keeps_the_paper_pair_that_touches_at_0_6_s_apart():
     assert [e.time_s for e in plain.events if e.kind == "contact"] == [pytest.approx(0.6, abs=0.02)]
     s = safe.summary
     assert s["collisions"] == 0 and s["funnel_breaches"] == 0
-    assert s["min_distance_m"] > 0.3 and s["status"] == "completed"
+    assert s["min_distance_m"] > safe.spec.controller_context.safety.distance  # D_s, 0.278 m
+    assert s["status"] == "completed"
     assert 0.0 < s["filter_acted_fraction"] < 0.5 and s["filter_correction_max_ms2"] > 1.0
     assert s["barrier_min"] > 0.0 and s["filter_fallbacks"] == 0
     assert plain.summary["filter_acted_fraction"] is None
@@ -172,7 +173,10 @@ def test_obstacles_are_in_the_scene_and_their_clearance_in_the_summary():
     model = plain.spec  # the geom is in the compiled scene
     assert model.obstacles[0].kind == "cylinder"
     safe = _run("obstacle_pass", "duration=7.5")
-    assert safe.summary["obstacle_clearance_min_m"] > 0.3 and safe.summary["obstacle_contacts"] == 0
+    keep = safe.spec.controller_context.safety.obstacle_distance  # its rule: 0.168 m
+    assert (
+        safe.summary["obstacle_clearance_min_m"] > keep and safe.summary["obstacle_contacts"] == 0
+    )
 
 
 def test_a_schedule_moves_the_slots_along_a_minimum_jerk_path_and_lands_a_drone():
@@ -184,6 +188,31 @@ def test_a_schedule_moves_the_slots_along_a_minimum_jerk_path_and_lands_a_drone(
     np.testing.assert_allclose(x_d[:, 1, :2] - leader, line + s[:, None] * (v - line), atol=1e-12)
     assert x_d[-1, 4, 2] == 0.0 and abs(r.position[-1, 4, 2]) < 0.05  # drone 4 landed
     assert r.summary["funnel_breaches"] == 0
+
+
+def test_the_defaults_follow_their_rules_and_explicit_keys_win():
+    """The rules of docs/safety_filter.md: alpha = half the smallest authority from hover (paper:
+    the u_z floor, 0.9 g; realistic: also 4 thrust_max / m - g), tau = 2 zeta / omega_n + tau_m,
+    D_s = safety.distance + 2 A tau^2 (A = 2 alpha), obstacle_distance with A = alpha,
+    gamma = 1 / (12 A^2 tau^3)."""
+    from ppfc_mj.build import build
+
+    g = 9.8
+    for name, alpha, tau in (("paper_filtered", 0.45 * g, 0.04), ("obstacle_pass", 0.45 * g, 0.07)):
+        p = build(load_scenario(SCENARIOS / f"{name}.yaml")).controller_context.safety
+        a = 2 * alpha
+        np.testing.assert_allclose(p.brake, alpha, rtol=1e-12)
+        assert p.distance == pytest.approx(0.25 + 2 * a * tau**2, rel=1e-12)
+        assert p.obstacle_distance == pytest.approx(0.125 + 2 * alpha * tau**2, rel=1e-12)
+        assert p.gamma == pytest.approx(1 / (12 * a * a * tau**3), rel=1e-12)
+    weak = ["platform.thrust_max=3.5"]  # 14 N of thrust for 9.8 N of weight: 4.2 m/s^2 up
+    p = build(load_scenario(SCENARIOS / "obstacle_pass.yaml", weak)).controller_context.safety
+    np.testing.assert_allclose(p.brake, 0.5 * (14.0 - g), rtol=1e-12)
+    keys = ["safety_filter.distance=0.4", "safety_filter.obstacle_distance=0.5",
+            "safety_filter.brake=2", "safety_filter.gamma=7"]  # fmt: skip
+    p = build(load_scenario(SCENARIOS / "paper_filtered.yaml", keys)).controller_context.safety
+    assert (p.distance, p.obstacle_distance, p.gamma) == (0.4, 0.5, 7.0)
+    np.testing.assert_allclose(p.brake, 2.0)
 
 
 @pytest.mark.parametrize(

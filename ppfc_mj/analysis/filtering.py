@@ -6,6 +6,8 @@
   every logged drone and step); ``barrier_min`` the smallest barrier value ``h`` (m/s);
   ``filter_fallbacks`` the logged drone steps where the QP with the thrust limits had no
   solution (``filter_status > 0``). ``None`` for a run without the filter.
+  ``filter_parameters``: the parameters the filter flew with (its rules' values where the file
+  set none): ``distance_m``, ``obstacle_distance_m``, ``brake_ms2`` (per drone), ``gamma``.
 * ``obstacle_clearance_m``: per obstacle, the smallest distance of any drone's centre to its
   surface over the logged samples (m), with ``obstacle_clearance_drone`` who and
   ``obstacle_clearance_time_s`` when; ``obstacle_clearance_min_m`` the smallest of them;
@@ -33,10 +35,14 @@ def filter_summary(result: RunResult) -> dict[str, Any]:
     """The filter's keys (see the module docstring)."""
     keys = ("filter_acted_fraction", "filter_correction_max_ms2", "filter_correction_mean_ms2",
             "barrier_min", "filter_fallbacks")  # fmt: skip
-    series = result.series
+    series, p = result.series, result.spec.controller_context.safety
+    used = None if p is None else {
+        "distance_m": p.distance, "obstacle_distance_m": p.obstacle_distance,
+        "brake_ms2": [float(b) for b in p.brake], "gamma": p.gamma,
+    }  # fmt: skip
     if "filter_correction" not in series or series["filter_correction"].size == 0:
         return {"safety_filter": "cbf" if result.spec.filtered else "none",
-                **dict.fromkeys(keys)}  # fmt: skip
+                **dict.fromkeys(keys), "filter_parameters": used}  # fmt: skip
     c = series["filter_correction"][..., 0]
     h = series["barrier_min"][..., 0]
     return {
@@ -46,6 +52,7 @@ def filter_summary(result: RunResult) -> dict[str, Any]:
         "filter_correction_mean_ms2": _f(np.nanmean(c)),
         "barrier_min": _f(np.nanmin(h)) if np.isfinite(h).any() else None,
         "filter_fallbacks": int(np.sum(series["filter_status"][..., 0] > 0)),
+        "filter_parameters": used,
     }
 
 

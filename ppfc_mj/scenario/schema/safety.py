@@ -19,10 +19,11 @@ class SafetyFilterConfig(Strict):
     """``safety_filter``: ``kind: none`` (the default) or ``cbf``."""
 
     kind: Literal["none", "cbf"] = "none"
-    distance: PosFloat = 0.3  # D_s, m: the centre distance every pair keeps
-    obstacle_distance: PosFloat = 0.3  # m: a drone centre's distance to an obstacle's surface
-    brake: PosFloat = 3.0  # alpha_i, m/s^2: each drone's braking acceleration
-    gamma: PosFloat = 10.0  # s/m^2: h_dot >= -gamma h^3
+    # None: from the rules of ppfc_mj.control.safety.rules (docs/safety_filter.md)
+    distance: PosFloat | None = None  # D_s, m: the centre distance every pair keeps
+    obstacle_distance: PosFloat | None = None  # m: a drone centre's distance to a surface
+    brake: PosFloat | None = None  # alpha_i, m/s^2: each drone's braking acceleration
+    gamma: PosFloat | None = None  # s/m^2: h_dot >= -gamma h^3
     range: PosFloat = 2.0  # m: pairs and obstacles nearer than this get a row
     max_neighbours: Annotated[Int, Field(ge=1, le=64)] = 8
     floor: PosFloat = 0.001  # m: floor of d - D_s in the barrier
