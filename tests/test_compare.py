@@ -154,6 +154,38 @@ def test_two_controllers_two_rows_and_two_subtrees(two):
     assert (out / "my_controller.FormationPD" / "summary.json").exists()  # --keep-runs
 
 
+def test_filter_both_flies_every_controller_without_and_with_the_filter(tmp_path):
+    """``--filter both``: rows KIND, KIND+cbf in the table, JSON, CSV and the recording, on the
+    same scenario and seed; paper.yaml's contact at 0.6 s is gone in the filtered ppfc row."""
+    out = tmp_path / "out"
+    proc = cli([ROOT / "scenarios" / "paper.yaml", "--controllers", "ppfc", "pid", "--duration",
+                "1", "--filter", "both", "--out", out, "--keep-runs"], tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    labels = ["ppfc", "ppfc+cbf", "pid", "pid+cbf"]
+    assert [line.split()[0] for line in _table_rows(proc.stdout)] == labels
+    assert "without and with the safety filter" in proc.stdout.splitlines()[0]
+    data = json.loads((out / "compare.json").read_text())
+    assert data["controllers"] == labels and data["filter"] == "both"
+    rows = {r["controller"]: r for r in data["rows"]}
+    assert [rows[k]["safety_filter"] for k in labels] == ["none", "cbf", "none", "cbf"]
+    assert rows["ppfc"]["collisions"] == 1 and rows["ppfc+cbf"]["collisions"] == 0
+    assert (
+        rows["ppfc+cbf"]["filter_acted_fraction"] > 0
+        and rows["pid"]["filter_acted_fraction"] is None
+    )
+    for label, summary in data["summaries"].items():
+        kind, _, cbf = label.partition("+")
+        assert summary["controller"] == kind and summary["seed"] == 0
+        assert f"safety_filter.kind={cbf or 'none'}" in summary["overrides"]
+    with open(out / "compare.csv", newline="") as f:
+        assert [r["controller"] for r in csv.DictReader(f)] == labels
+    paths = set(RrdReader(out / "compare.rrd").store().schema().entity_paths())
+    assert controller_path("ppfc+cbf") == "/controller/ppfc_cbf"
+    for label in labels:
+        assert {f"{controller_path(label)}/{leaf}" for leaf in SUBTREE} <= paths, sorted(paths)
+    assert (out / "pid_cbf" / "summary.json").exists()  # --keep-runs
+
+
 def test_progress_is_one_line_as_each_controller_starts_and_finishes(two):
     proc, _ = two
     lines = [line for line in proc.stderr.splitlines() if "] " in line]

@@ -54,6 +54,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="override a scenario key for every controller (repeatable; value is YAML)",
     )  # fmt: skip
+    p.add_argument(
+        "--filter", choices=("none", "cbf", "both"), default=None,
+        help="the safety filter for every run: none, cbf, or both (each controller twice, rows "
+        "KIND and KIND+cbf; same scenario and seed); default: the scenario's safety_filter",
+    )  # fmt: skip
     p.add_argument("--no-record", action="store_true", help="skip DIR/compare.rrd")
     p.add_argument("--force", action="store_true", help="overwrite an earlier compare in --out")
     p.add_argument(
@@ -71,7 +76,7 @@ def run_from_args(args: argparse.Namespace) -> int:
 
     comparison = plan_comparison(
         args.scenario, args.controllers, overrides=args.overrides, seed=args.seed,
-        duration=args.duration,
+        duration=args.duration, filter=args.filter,
     )  # fmt: skip
     limit = available_memory()
     for run in comparison.runs:  # one run at a time is in memory (each is reduced to its trace)
@@ -90,18 +95,18 @@ def run_from_args(args: argparse.Namespace) -> int:
         print(f"ppfc-mj compare: {text}", file=sys.stderr, flush=True)
 
     def start(k: int, run: ControllerRun) -> None:
-        say(f"[{k + 1}/{total}] {run.kind}: flying {s.name} for {s.duration:g} s "
+        say(f"[{k + 1}/{total}] {run.label}: flying {s.name} for {s.duration:g} s "
             f"({run.backend} backend)")  # fmt: skip
 
     def done(k: int, run: ControllerRun, wall: float) -> None:
         verdict = f", {run.row['verdict']}" if run.row else ""
-        say(f"[{k + 1}/{total}] {run.kind}: {run.status}{verdict} in {wall:.2f} s")
+        say(f"[{k + 1}/{total}] {run.label}: {run.status}{verdict} in {wall:.2f} s")
 
     for note in comparison.notes:
         say(note)
     fly(comparison, on_start=start, on_done=done)
     if comparison.interrupted:
-        names = ", ".join(r.kind for r in comparison.finished) or "none"
+        names = ", ".join(r.label for r in comparison.finished) or "none"
         say(f"interrupted; writing what finished ({names})")
     try:
         written = write_outputs(comparison, out, record=not args.no_record,
@@ -110,12 +115,12 @@ def run_from_args(args: argparse.Namespace) -> int:
         say("interrupted while writing the outputs (each file is complete or absent)")
         return EXIT_INTERRUPTED
     failed = [r for r in comparison.runs if r.status in ("diverged", "error")]
-    traces = [f"--- {r.kind}: {r.reason}\n{r.traceback}" for r in failed if r.traceback]
+    traces = [f"--- {r.label}: {r.reason}\n{r.traceback}" for r in failed if r.traceback]
     if traces:
         write_text_atomic(out / "error.txt", "\n".join(traces))
     for r in failed:
         where = f" (traceback in {out / 'error.txt'})" if r.traceback else ""
-        say(f"{r.kind} {r.status}: {r.reason}{where}; the other controllers' results are written")
+        say(f"{r.label} {r.status}: {r.reason}{where}; the other controllers' results are written")
     print(format_table(comparison))
     for path in written:
         print(f"  wrote {path}" + (f"  (open it with: rerun {path})" if path.suffix == ".rrd"

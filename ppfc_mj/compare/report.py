@@ -30,15 +30,17 @@ def _cell(row: dict[str, Any], column: Column) -> str:
 def _cells(comparison: Comparison) -> tuple[list[str], list[str], list[list[str]]]:
     labels = ["controller", *(c.label for c in COLUMNS)]
     units = ["", *(c.unit for c in COLUMNS)]
-    body = [[r.kind, *(_cell(r.row or {}, c) for c in COLUMNS)] for r in comparison.finished]
+    body = [[r.label, *(_cell(r.row or {}, c) for c in COLUMNS)] for r in comparison.finished]
     return labels, units, body
 
 
 def _heading(comparison: Comparison) -> str:
-    s = comparison.scenario
+    s, chosen = comparison.scenario, comparison.filter
+    filtered = {None: "", "both": "; each controller without and with the safety filter (KIND+cbf)"}
     return (
         f"compare {s.name} (seed {s.seed}, {s.duration:g} s, {s.n_drones} drones, safety "
-        f"distance {s.safety.distance:g} m; every controller with on_breach: continue)"
+        f"distance {s.safety.distance:g} m; every controller with on_breach: continue"
+        f"{filtered.get(chosen, f'; safety_filter.kind={chosen} for every controller')})"
     )
 
 
@@ -49,7 +51,7 @@ def _not_completed(comparison: Comparison) -> list[str]:
     for run in comparison.runs:
         if run.status == "completed":
             continue
-        line = f"{run.kind}: {run.status}" + (f": {run.reason}" if run.reason else "")
+        line = f"{run.label}: {run.status}" + (f": {run.reason}" if run.reason else "")
         if run.row is not None and run.summary is not None:
             flown, of = run.summary.get("simulated_s") or 0.0, run.summary.get("duration_s")
             line += f" (its row covers the {flown:.2f} s of {of:g} s it flew)"
@@ -140,7 +142,7 @@ def write_outputs(
     if keep_runs:
         for run in comparison.runs:
             if run.summary is not None:
-                folder = out / controller_path(run.kind).rpartition("/")[2]
+                folder = out / controller_path(run.label).rpartition("/")[2]
                 folder.mkdir(exist_ok=True)
                 write_json_atomic(folder / "summary.json", run.summary)
                 written.append(folder / "summary.json")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -22,6 +23,7 @@ if TYPE_CHECKING:  # the heavy modules load when a comparison runs, not with the
 __all__ = [
     "COMPARE_FILES",
     "PER_CONTROLLER",
+    "FILTERS",
     "CompareError",
     "ControllerRun",
     "Comparison",
@@ -38,6 +40,13 @@ EXIT_DONE, EXIT_DIVERGED, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 3, 4, 130
 PER_CONTROLLER = ("controller.kind={kind}", "controller.on_breach=continue")
 """The overrides each controller's run adds after the user's ``--set`` (and, for a controller
 without a compiled step on a numba scenario, ``controller.backend=numpy``)."""
+FILTERS = {
+    "none": (("", ("safety_filter.kind=none",)),),
+    "cbf": (("", ("safety_filter.kind=cbf",)),),
+    "both": (("", ("safety_filter.kind=none",)), ("+cbf", ("safety_filter.kind=cbf",))),
+}
+"""``--filter``: the runs of each controller, as (label suffix, overrides after
+:data:`PER_CONTROLLER`); without ``--filter`` one run with the scenario's own setting."""
 
 
 class CompareError(PpfcError):
@@ -56,6 +65,7 @@ class ControllerRun:
     kind: str
     backend: str
     spec: RunSpec
+    label: str = ""  # the row's name: the kind, ``KIND+cbf`` for the filtered run of --filter both
     status: str = "not run"
     reason: str = ""
     summary: dict[str, Any] | None = None
@@ -63,6 +73,9 @@ class ControllerRun:
     trace: ControllerTrace | None = None
     result: RunResult | None = None
     traceback: str = ""
+
+    def __post_init__(self) -> None:
+        self.label = self.label or self.kind
 
     @property
     def finished(self) -> bool:
@@ -78,6 +91,7 @@ class Comparison:
     runs: list[ControllerRun]
     interrupted: bool = False
     notes: list[str] = field(default_factory=list)  # e.g. a controller moved to numpy
+    filter: str | None = None  # --filter: none, cbf, both; None the scenario's own setting
 
     @property
     def finished(self) -> list[ControllerRun]:
@@ -101,15 +115,18 @@ class Comparison:
             "scenario": s.name, "source_file": s.source_file, "seed": s.seed,
             "duration_s": s.duration, "n_drones": s.n_drones, "overrides": list(s.overrides),
             "per_controller_overrides": list(PER_CONTROLLER),
-            "controllers": [r.kind for r in self.runs],
+            "filter": self.filter,
+            "filter_overrides": {"KIND" + suffix: list(extra) for suffix, extra in
+                                 FILTERS.get(self.filter or "", ())},
+            "controllers": [r.label for r in self.runs],
             "ppfc_mj_version": VERSION, "versions": versions(),
             "status": "interrupted" if self.interrupted else "completed",
             "notes": list(self.notes),
             "columns": {c.key: {"label": c.label, "unit": c.unit} for c in COLUMNS},
             "rows": [r.row for r in self.finished],
-            "summaries": {r.kind: r.summary for r in self.finished},
+            "summaries": {r.label: r.summary for r in self.finished},
             "not_finished": [
-                {"controller": r.kind, "status": r.status, "reason": r.reason}
+                {"controller": r.label, "status": r.status, "reason": r.reason}
                 for r in self.runs if not r.finished
             ],
         }  # fmt: skip
@@ -122,11 +139,15 @@ def plan_comparison(
     overrides: Sequence[str] = (),
     seed: int | None = None,
     duration: float | None = None,
+    filter: str | None = None,
 ) -> Comparison:
-    """Read and build the scenario once per controller (nothing flies yet).
+    """Read and build the scenario once per controller (twice with ``filter="both"``: without
+    and with the safety filter, labels ``KIND`` and ``KIND+cbf``); nothing flies yet.
 
     Args:
         controllers: kinds (shipped names or ``module:Class``); ``None`` = every shipped kind.
+        filter: ``none`` or ``cbf`` sets ``safety_filter.kind`` for every run, ``both`` flies
+            each controller without and with it; ``None`` keeps the scenario's setting.
 
     Raises:
         ScenarioError: a bad scenario or override; PpfcError: a bad controller name (one line,
@@ -141,17 +162,21 @@ def plan_comparison(
     kinds = list(BUILTIN_CONTROLLERS if controllers is None else controllers)
     if not kinds:
         raise CompareError("--controllers: name at least one controller")
+    if filter is not None and filter not in FILTERS:
+        raise CompareError(f"--filter: {filter!r} is not one of {', '.join(FILTERS)}")
+    variants = FILTERS.get(filter or "", (("", ()),))
     twice = sorted({k for k in kinds if kinds.count(k) > 1})
     if twice:
         raise CompareError(f"--controllers: {', '.join(twice)} named twice")
     base = read_scenario(path, overrides).with_overrides(seed=seed, duration=duration)
     runs, notes = [], []
-    for kind in kinds:
-        extra = [p.format(kind=kind) for p in PER_CONTROLLER]
+    for kind, (suffix, chosen) in ((k, v) for k in kinds for v in variants):
+        extra = [*(p.format(kind=kind) for p in PER_CONTROLLER), *chosen]
         try:
             s = read_scenario(path, [*overrides, *extra])
             if s.controller.backend == "numba" and not has_compiled_step(controller_class(kind)):
-                notes.append(f"{kind} has no compiled step: it flies on the numpy backend")
+                note = f"{kind} has no compiled step: it flies on the numpy backend"
+                notes += [note] if note not in notes else []
                 s = read_scenario(path, [*overrides, *extra, "controller.backend=numpy"])
             spec = build_checked(s.with_overrides(seed=seed, duration=duration))
         except ControllerLookupError as exc:
@@ -160,8 +185,8 @@ def plan_comparison(
             if exc.key_path == "controller.kind":
                 raise CompareError(f"--controllers: {exc.reason}") from None
             raise
-        runs.append(ControllerRun(kind, spec.scenario.controller.backend, spec))
-    return Comparison(base, runs, notes=notes)
+        runs.append(ControllerRun(kind, spec.scenario.controller.backend, spec, kind + suffix))
+    return Comparison(base, runs, notes=notes, filter=filter)
 
 
 def fly(
@@ -193,7 +218,8 @@ def fly(
                 run.traceback = result.traceback
                 if result.status == "interrupted":  # Ctrl-C inside the loop
                     raise KeyboardInterrupt
-                row, trace = _row(run, result), ControllerTrace.from_result(result)
+                trace = dataclasses.replace(ControllerTrace.from_result(result), kind=run.label)
+                row = _row(run, result)
                 run.row, run.trace, run.summary = row, trace, result.summary  # finished now
                 run.result = result if keep_results else None
             if on_done is not None:
@@ -214,10 +240,11 @@ def compare_controllers(
     seed: int | None = None,
     duration: float | None = None,
     keep_results: bool = True,
+    filter: str | None = None,
 ) -> Comparison:
     """:func:`plan_comparison` and :func:`fly`: the Python API of ``ppfc-mj compare``."""
     comparison = plan_comparison(
-        path, controllers, overrides=overrides, seed=seed, duration=duration
+        path, controllers, overrides=overrides, seed=seed, duration=duration, filter=filter
     )
     return fly(comparison, keep_results=keep_results)
 
@@ -226,7 +253,7 @@ def _row(run: ControllerRun, result: RunResult) -> dict[str, Any]:
     import numpy as np
 
     s = result.summary or {}
-    row: dict[str, Any] = {"controller": run.kind, **{k: s.get(k) for k in SUMMARY_KEYS}}
+    row: dict[str, Any] = {"controller": run.label, **{k: s.get(k) for k in SUMMARY_KEYS}}
     command = np.abs(np.asarray(result.rotor_command, dtype=float))
     finite = command[np.isfinite(command)]
     row["peak_rotor_command_n"] = float(finite.max()) if finite.size else None

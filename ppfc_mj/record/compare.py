@@ -13,7 +13,8 @@ viewer overlays them and tells them apart::
     /safety/distance, /safety/funnel   the safety distance d and |E|/rho = 1, as lines
     /compare/table                     the comparison table (markdown)
 
-``{c}`` is the controller kind with ``:`` written ``.`` (an entity path has no ``:``):
+``{c}`` is the row's label (the controller kind, ``KIND+cbf`` for ``--filter both``'s filtered
+run) with ``:`` written ``.`` and ``+`` written ``_`` (an entity path has neither):
 ``my_controller.FormationPD``. All on the ``sim_time`` timeline of the run recordings. The
 default blueprint: the 3D view of every formation and the table on the left; the minimum
 distance of every controller with the safety line, the funnel ratio with its edge and the
@@ -64,9 +65,9 @@ SCALARS = rr.Scalars.descriptor_scalars()
 
 
 def controller_path(kind: str) -> str:
-    """``/controller/{kind}`` with ``:`` as ``.`` (``my_controller:FormationPD`` ->
-    ``/controller/my_controller.FormationPD``)."""
-    return "/controller/" + kind.replace(":", ".")
+    """``/controller/{kind}`` with ``:`` as ``.`` and ``+`` as ``_`` (``my_controller:FormationPD``
+    -> ``/controller/my_controller.FormationPD``, ``ppfc+cbf`` -> ``/controller/ppfc_cbf``)."""
+    return "/controller/" + kind.replace(":", ".").replace("+", "_")
 
 
 def _color(k: int) -> tuple[int, int, int]:
