@@ -7,9 +7,8 @@ description: >-
   the side, through each other's slots. Unfiltered, all eight pairs collide near the middle at
   t = 3.5 s. With the CBF safety filter the pairs brake and slide past each other (the 0.1 m
   offset gives the barrier a sideways normal) and every pair stays 0.3 m apart (D_s = 0.278 m by
-  the filter's rule; measured 0.324 m). Every drone is
-  pinned to its own slot (H = I); the funnel is wide (rho_inf = 1 m) because sliding past needs
-  a detour.
+  the filter's rule; measured 0.324 m). Every drone is pinned to its own slot (H = I); the
+  funnel is wide (rho_inf = 1 m) because sliding past needs a detour.
 duration: 10.0
 seed: 0
 physics: {timestep: 0.001, control_rate: 1000}
