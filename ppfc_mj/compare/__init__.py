@@ -6,8 +6,10 @@ set for each: ``controller.kind`` (each kind reads its own gain block of the sam
 block) and ``controller.on_breach: continue``, so that every controller flies the whole scenario
 and the metrics cover the same time: a funnel breach is counted (the table's breaches and
 verdict), it does not end the run. A controller without a compiled step flies on the numpy
-backend (the same laws; it says so). Outputs (:func:`write_outputs`): the table, ``compare.json``,
-``compare.csv`` and ``compare.rrd`` (:mod:`ppfc_mj.record.compare`); docs/compare.md.
+backend (the same laws; it says so). ``filter="both"`` (``--filter both``) flies each
+controller without and with the safety filter, rows ``KIND`` and ``KIND+cbf``. Outputs
+(:func:`write_outputs`): the table, ``compare.json``, ``compare.csv`` and ``compare.rrd``
+(:mod:`ppfc_mj.record.compare`); docs/compare.md.
 
 :mod:`.runs` plans and flies the runs, :mod:`.columns` says what a row holds, :mod:`.report`
 makes the table and writes the files, :mod:`.command` is ``ppfc-mj compare``.
@@ -24,6 +26,7 @@ from ppfc_mj.compare.command import COMMAND, DESCRIPTION, EPILOG, HELP, add_argu
 from ppfc_mj.compare.report import format_table, table_markdown, write_outputs
 from ppfc_mj.compare.runs import (
     COMPARE_FILES,
+    FILTERS,
     PER_CONTROLLER,
     CompareError,
     Comparison,
@@ -35,6 +38,7 @@ from ppfc_mj.compare.runs import (
 
 __all__ = [
     "COMPARE_FILES",
+    "FILTERS",
     "PER_CONTROLLER",
     "CompareError",
     "ControllerRun",
