@@ -30,6 +30,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+from llvmlite import ir
 from numba import carray, njit, types
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic, overload, register_jitable
@@ -49,6 +50,12 @@ __all__ = [
     "external",
     "ext_f64",
     "ext_i32",
+    "f64_pointer",
+    "i32_pointer",
+    "i64_pointer",
+    "address_of",
+    "void_pointer",
+    "call_at",
 ]
 
 _JITTED: set[Any] = set()
@@ -202,6 +209,44 @@ def _pointer(dtype):
 
 
 _f64_pointer, _i32_pointer = _pointer(types.float64), _pointer(types.int32)
+f64_pointer, i32_pointer, i64_pointer = _f64_pointer, _i32_pointer, _pointer(types.int64)
+
+
+@intrinsic
+def address_of(typingctx, pointer):
+    """A ``voidptr`` (a C callback's argument) as its int64 address."""
+    sig = types.int64(types.voidptr)
+
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], context.get_value_type(types.int64))
+
+    return sig, codegen
+
+
+@intrinsic
+def void_pointer(typingctx, address):
+    """The int64 ``address`` as a ``voidptr`` (a C function's pointer argument)."""
+    sig = types.voidptr(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.voidptr))
+
+    return sig, codegen
+
+
+@intrinsic
+def call_at(typingctx, function, a, b, c):
+    """Call the C function ``void f(int64, int64, int64)`` at address ``function`` (a cfunc's
+    ``address``): how one control callback reaches the step of each world's controller kind."""
+    sig = types.void(types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        i64 = context.get_value_type(types.int64)
+        fnty = ir.FunctionType(ir.VoidType(), [i64, i64, i64])
+        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 def external(array: np.ndarray) -> list[int]:

@@ -8,19 +8,23 @@ import numpy as np
 
 from ppfc_mj.sim.result import SafetyEvent
 
-__all__ = ["breach_events", "contact_events", "Code", "AXES"]
+__all__ = ["breach_events", "breach_event", "contact_events", "contact_event", "Code", "AXES"]
 
 AXES = "xyz"
 
 
 def breach_events(new: np.ndarray, iota: np.ndarray, t: float) -> list[SafetyEvent]:
     """One event per drone and axis whose ``|E|/rho`` newly reached 1 at time ``t``."""
-    events = []
-    for i, k in zip(*np.nonzero(new), strict=True):
-        ratio = float(abs(iota[i, k]))
-        detail = f"|E|/rho = {ratio:.3f} for drone{i} axis {AXES[k]}"
-        events.append(SafetyEvent("funnel_breach", t, (int(i),), AXES[k], ratio, detail))
-    return events
+    return [
+        breach_event(int(i), int(k), float(abs(iota[i, k])), t)
+        for i, k in zip(*np.nonzero(new), strict=True)
+    ]
+
+
+def breach_event(i: int, k: int, ratio: float, t: float) -> SafetyEvent:
+    """Drone ``i``'s axis ``k`` breached its funnel at ``t`` with ``|E|/rho = ratio``."""
+    detail = f"|E|/rho = {ratio:.3f} for drone{i} axis {AXES[k]}"
+    return SafetyEvent("funnel_breach", t, (i,), AXES[k], ratio, detail)
 
 
 def contact_events(
@@ -31,8 +35,13 @@ def contact_events(
     for i, j in map(tuple, pairs.tolist()):
         if (i, j) not in in_contact:
             in_contact.add((i, j))
-            events.append(SafetyEvent("contact", t, (i, j), detail=f"drone{i} and drone{j} touch"))
+            events.append(contact_event(i, j, t))
     return events
+
+
+def contact_event(i: int, j: int, t: float) -> SafetyEvent:
+    """Drones ``i < j`` touch at ``t`` for the first time."""
+    return SafetyEvent("contact", t, (i, j), detail=f"drone{i} and drone{j} touch")
 
 
 class Code(IntEnum):

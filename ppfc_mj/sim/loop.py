@@ -25,9 +25,8 @@ from mujoco import MjData
 
 from ppfc_mj.build import RunSpec
 from ppfc_mj.sim.events import Code, breach_events, contact_events
-from ppfc_mj.sim.neighbours import fold_watched
 from ppfc_mj.sim.parts import make_parts
-from ppfc_mj.sim.result import RunResult, SafetyEvent
+from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble
 from ppfc_mj.world.faults import RotorFault
 
 __all__ = ["run"]
@@ -129,30 +128,7 @@ def run(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall0
-    rows = backend.rows
-    pair_min, pair_time = backend.min_distance.copy(), backend.min_distance_time.copy()
-    drone_min, partner, drone_time = fold_watched(
-        backend.drone_min, backend.pairs, pair_min, pair_time
-    )
-    return RunResult(
-        spec=spec,
-        t=(np.arange(rows) * tm.every_log) * dt,
-        series=backend.series(rows),
-        pairs=backend.pairs,
-        min_distance=pair_min,
-        min_distance_time=pair_time,
-        drone_min_distance=drone_min,
-        drone_min_partner=partner,
-        drone_min_time=drone_time,
-        neighbour_cutoff_m=parts.watch.cutoff,
-        steps=step,
-        status=status,
-        reason=reason,
-        events=events,
-        wall_time_s=wall,
-        thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
-        traceback=error,
-    )
+    return assemble(parts, backend, step, status, reason, events, wall, error)
 
 
 def _apply_faults(

@@ -39,8 +39,9 @@ class LoopParts:
     watch: Watch
 
 
-def make_scene(spec: RunSpec) -> Scene:
-    """The composed MuJoCo scene: the model ``run`` steps and ``export-model`` writes."""
+def make_scene(spec: RunSpec, userdata: int = 0) -> Scene:
+    """The composed MuJoCo scene: the model ``run`` steps and ``export-model`` writes
+    (``userdata``: the size of ``mjData.userdata``, for the callback engine)."""
     ph = spec.scenario.physics
     return build_scene(
         spec.platforms,
@@ -49,6 +50,7 @@ def make_scene(spec: RunSpec) -> Scene:
         gravity=ph.gravity,
         floor_collisions=ph.floor_collisions,
         rotor_route=ph.rotor_route,
+        nuserdata=userdata,
     )
 
 
@@ -57,8 +59,8 @@ def mixer_for(scene: Scene) -> Mixer:
     return Mixer(scene.rotor_xy, scene.yaw_coeff, scene.thrust_min, scene.thrust_max)
 
 
-def make_parts(spec: RunSpec) -> LoopParts:
-    scene = make_scene(spec)
+def make_parts(spec: RunSpec, userdata: int = 0) -> LoopParts:
+    scene = make_scene(spec, userdata)
     plant = Plant(scene, Truth(spec.effects, spec.n_drones), spec.downwash)
     mixer = mixer_for(scene)
     controller = controller_class(spec.controller_kind)(

@@ -12,7 +12,7 @@ if TYPE_CHECKING:
     from ppfc_mj.build import RunSpec
     from ppfc_mj.scenario import Scenario
 
-__all__ = ["SafetyEvent", "RunResult", "PLANT_SERIES", "WORLD_SERIES", "series_shapes"]
+__all__ = ["SafetyEvent", "RunResult", "PLANT_SERIES", "WORLD_SERIES", "series_shapes", "assemble"]
 
 PLANT_SERIES: dict[str, int] = {
     "position": 3,  # m, world
@@ -187,3 +187,34 @@ class RunResult:
         i = int(np.argmin(best))
         j = int(self.drone_min_partner[i])
         return float(best[i]), (min(i, j), max(i, j)), float(self.drone_min_time[i])
+
+
+def assemble(parts: Any, backend: Any, steps: int, status: str, reason: str,
+             events: list[SafetyEvent], wall: float, error: str = "") -> RunResult:  # fmt: skip
+    """The :class:`RunResult` of a backend's buffers after ``steps`` steps (both engines)."""
+    from ppfc_mj.sim.neighbours import fold_watched
+
+    spec, rows = parts.spec, backend.rows
+    pair_min, pair_time = backend.min_distance.copy(), backend.min_distance_time.copy()
+    drone_min, partner, drone_time = fold_watched(
+        backend.drone_min, backend.pairs, pair_min, pair_time
+    )
+    return RunResult(
+        spec=spec,
+        t=(np.arange(rows) * spec.timing.every_log) * spec.timing.dt,
+        series=backend.series(rows),
+        pairs=backend.pairs,
+        min_distance=pair_min,
+        min_distance_time=pair_time,
+        drone_min_distance=drone_min,
+        drone_min_partner=partner,
+        drone_min_time=drone_time,
+        neighbour_cutoff_m=parts.watch.cutoff,
+        steps=steps,
+        status=status,
+        reason=reason,
+        events=events,
+        wall_time_s=wall,
+        thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
+        traceback=error,
+    )
