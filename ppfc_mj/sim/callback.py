@@ -220,13 +220,17 @@ _DISPATCH: list = []
 
 
 def _probe(nuserdata: int, pairs: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """Boxes touching in pairs; with ``pairs > 1`` also a motor with activation (``na > 0``)."""
     spec = mujoco.MjSpec()
     spec.nuserdata = nuserdata
     for q in range(pairs):
         for z in (0.0, 0.15):
             body = spec.worldbody.add_body(pos=[q, 0.0, 1.0 + z])
-            body.add_freejoint()
+            joint = body.add_freejoint(name=f"j{q}{z}")
             body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.1])
+            if pairs > 1:
+                motor = spec.add_actuator(trntype=mujoco.mjtTrn.mjTRN_JOINT, target=joint.name)
+                motor.dyntype, motor.dynprm[0] = mujoco.mjtDyn.mjDYN_FILTER, 0.1
     model = spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -238,14 +242,18 @@ def _words(address: int, start: int, stop: int, dtype) -> np.ndarray:
 
 
 def _find(address: int, start: int, value: int, dtype, limit: int = 1 << 16) -> int:
-    """The offset (after ``start``) of the first aligned word equal to ``value``, read 256
-    bytes at a time (never far past the struct's fields), or -1."""
+    """The offset (after ``start``) of the field holding ``value``, read 256 bytes at a time
+    (never far past the struct's fields), or -1. Of consecutive pointer fields holding the same
+    address (empty arrays before a non-empty one) the last is the one that owns it."""
     size = np.dtype(dtype).itemsize
     start -= start % size
     for at in range(start, start + limit, 256):
         hit = np.flatnonzero(_words(address, at, at + 256, dtype) == value)
         if hit.size:
-            return at + int(hit[0]) * size
+            at += int(hit[0]) * size
+            while _words(address, at + size, at + 2 * size, dtype)[0] == value:
+                at += size
+            return at
     return -1
 
 
@@ -269,6 +277,7 @@ def _locate(model: mujoco.MjModel, data: mujoco.MjData) -> Offsets:
 
 def verify(off: Offsets, model: mujoco.MjModel, data: mujoco.MjData) -> str:
     """What the offsets get wrong on this model and data ("" when they read it right)."""
+
     def word(address: int, at: int, dtype) -> int:
         return int(_words(address, at, at + np.dtype(dtype).itemsize, dtype)[0])
 
@@ -328,16 +337,23 @@ _LOCK = threading.Lock()
 _USERS = [0, None]  # runs that need the callback now; the callback that was installed before
 
 
-@contextmanager
-def installed() -> Iterator[None]:
-    """The callback installed while any run needs it; the previous one restored after."""
+def _ready() -> None:
+    """Compile (or load) the callback and the stepper, once per process."""
     with _LOCK:
         if not _DISPATCH:
             off = calibrate()[0]
-            dispatch = _compile_cfunc(_dispatcher(off.nuserdata, off.userdata),
-                                      types.void(types.voidptr, types.voidptr))  # fmt: skip
+            sig = types.void(types.voidptr, types.voidptr)
+            dispatch = _compile_cfunc(_dispatcher(off.nuserdata, off.userdata), sig)
             proto = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
             _DISPATCH.extend([dispatch, ctypes.cast(dispatch.address, proto)])
+            _fly(0, 0, np.zeros(_RLEN, np.int64).ctypes.data, 0)
+
+
+@contextmanager
+def installed() -> Iterator[None]:
+    """The callback installed while any run needs it; the previous one restored after."""
+    _ready()
+    with _LOCK:
         if _USERS[0] == 0:
             _USERS[1] = mujoco.get_mjcb_control()
             mujoco.set_mjcb_control(_DISPATCH[1])
@@ -379,6 +395,7 @@ class World:
         r[R.NSNAP] = self.snap.size
         r[R.IOTA] = int(type(parts.controller).compiled().telemetry["iota"])
         r[R.FN] = _step_for(b.kernel).address
+        _ready()
         self.faults: list[tuple[int, SafetyEvent]] = []
         self.cancel = threading.Event()  # set: stop between chunks (status interrupted)
         self.interrupted_at = -1

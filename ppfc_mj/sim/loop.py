@@ -50,6 +50,13 @@ def run(
             before its ``mj_step``: for checks that need every step, such as a brute-force
             minimum distance. Read, don't write.
     """
+    if _engine(spec, on_step) == "callback":
+        from ppfc_mj.sim.callback import fly_one
+
+        result = fly_one(spec, progress=progress, on_block=on_block)
+        if result is not None:
+            return result
+        _notice("its event buffer overflowed")
     parts = make_parts(spec)
     parts.scene.reset()
     rng = np.random.default_rng(spec.scenario.seed)
@@ -129,6 +136,38 @@ def run(
             bar.close()
     wall = time.perf_counter() - wall0
     return assemble(parts, backend, step, status, reason, events, wall, error)
+
+
+_NOTICES: set[str] = set()
+
+
+def _notice(why: str) -> None:
+    """One line on stderr (once per process and reason): the loop runs instead."""
+    if why not in _NOTICES:
+        _NOTICES.add(why)
+        print(f"ppfc-mj: the callback engine cannot run this ({why}): the loop runs it",
+              file=sys.stderr, flush=True)  # fmt: skip
+
+
+def _engine(spec: RunSpec, on_step: Callable | None) -> str:
+    """``controller.engine`` resolved: ``auto`` is the callback engine for the compiled backend
+    where it can run (no per-step probe, MuJoCo's layout verified), else the loop."""
+    ctrl = spec.scenario.controller
+    if ctrl.engine == "loop" or ctrl.backend != "numba":
+        if ctrl.engine == "callback":
+            _notice("controller.backend is numpy")
+        return "loop"
+    if on_step is not None:
+        if ctrl.engine == "callback":
+            _notice("an on_step probe needs Python at every step")
+        return "loop"
+    from ppfc_mj.sim.callback import unsupported
+
+    why = unsupported(spec)
+    if why is not None:
+        _notice(why)
+        return "loop"
+    return "callback"
 
 
 def _apply_faults(

@@ -139,6 +139,7 @@ class ControllerConfig(Strict):
     max_tilt_deg: Annotated[Float, Field(gt=0, lt=90)] = 75.0
     min_vertical_thrust: Annotated[Float, Field(gt=0, le=1)] = 0.1
     backend: Literal["numba", "numpy"] = "numba"
+    engine: Literal["auto", "callback", "loop"] = "auto"
     # ppfc: the paper's controller.
     kp1: Vec3 = (2.0, 2.0, 1.0)
     kp2: Vec3 = (10.0, 1.0, 0.4)
