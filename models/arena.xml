@@ -9,6 +9,8 @@
   <compiler angle="radian" autolimits="true"/>
 
   <option gravity="0 0 -9.8" timestep="0.001"/>
+  <!-- mjData.userdata: where the callback engine (ppfc_mj.sim.callback) finds a world's record -->
+  <size nuserdata="2"/>
 
   <visual>
     <quality shadowsize="0" offsamples="0"/>

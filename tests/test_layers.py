@@ -49,7 +49,11 @@ LAYERS: list[tuple[str, ...]] = [
 ]
 BASE = set(LAYERS[0])  # the base modules may use one another (no circles, checked below)
 MAX_LINES = 500
-MAX_COMPILED_LINES = 350  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
+MAX_COMPILED_LINES = 440  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
+# (350 until issue 17: the callback engine, ppfc_mj/sim/callback.py, adds about 85 lines of
+# compiled orchestration, no law: the control callback that finds a world through mjData, the
+# world step around the same kernel with the loop's breach and contact bookkeeping, and the
+# stepper that calls mj_step without the GIL.)
 # Exempt from it: the law rooms, whose compiled parts are laws written beside their numpy twins
 # (ppfc_mj/control: the controllers' compiled steps; ppfc_mj/world: the effects' and the plant's).
 LAW_ROOMS = ("ppfc_mj.control", "ppfc_mj.world")
@@ -193,6 +197,11 @@ def _compiled_lines(path: Path) -> int:
         for node in ast.walk(tree):
             if isinstance(node, ast.FunctionDef) and node.name == "closed_loop_step":
                 total += node.end_lineno - node.lineno + 1
+    if "cfunc(" in path.read_text(encoding="utf-8"):  # a C callback factory's closures
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef):
+                inner = [n for n in node.body if isinstance(n, ast.FunctionDef)]
+                total += sum(n.end_lineno - n.lineno + 1 for n in inner)
     return total
 
 
@@ -214,8 +223,8 @@ def test_compiled_step_code_outside_the_laws_is_small() -> None:
 
 
 def test_the_sim_layer_alone_chooses_backends() -> None:
-    """numba reaches the numpy path nowhere: only jitkit, the kernel, the compiled backend and
-    controllers' compiled steps import it."""
+    """numba reaches the numpy path nowhere: only jitkit, the kernel, the callback engine (its C
+    callbacks) and controllers' compiled steps import it."""
     users = set()
     for m, p in MODULES.items():
         tree = ast.parse(p.read_text(encoding="utf-8"))
@@ -225,4 +234,4 @@ def test_the_sim_layer_alone_chooses_backends() -> None:
                 mods = [node.module or ""]
             if any(x == "numba" or x.startswith("numba.") for x in mods):
                 users.add(m)
-    assert users == {"ppfc_mj.jitkit", "ppfc_mj.sim.kernel"}, users
+    assert users == {"ppfc_mj.jitkit", "ppfc_mj.sim.kernel", "ppfc_mj.sim.callback"}, users

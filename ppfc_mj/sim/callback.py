@@ -33,7 +33,6 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import IntEnum
 from pathlib import Path
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -54,6 +53,8 @@ from ppfc_mj.jitkit import (
     iv2,
     void_pointer,
 )
+from ppfc_mj.sim import callback_layout
+from ppfc_mj.sim.callback_layout import Offsets
 from ppfc_mj.sim.compiled import CompiledBackend
 from ppfc_mj.sim.events import Code, breach_event, contact_event
 from ppfc_mj.sim.kernel import IntField
@@ -74,17 +75,6 @@ _MARKER = 0x7070_6663_6D6A_0017
 _INPUTS, _NEW, _STOP = int(Code.INPUTS), int(Code.NEW_BREACH), int(Code.STOP)
 _DIVERGED, _HALT = int(Code.DIVERGED), int(Code.DIVERGED | Code.BAD_THRUST)
 _QPOS, _QVEL, _WARN = 0, 1, 6  # rows of IntField.EXT (ppfc_mj.sim.kernel)
-
-
-class Offsets(NamedTuple):
-    """Byte offsets in MuJoCo's structs (found by :func:`calibrate`)."""
-
-    nuserdata: int  # mjModel.nuserdata (int64)
-    userdata: int  # mjData.userdata (pointer)
-    ncon: int  # mjData.ncon (int32)
-    contact: int  # mjData.contact (pointer)
-    contact_size: int  # sizeof(mjContact)
-    contact_geom: int  # offsetof(mjContact, geom) (int32[2])
 
 
 def _mj_step_symbol() -> None:
@@ -214,105 +204,13 @@ def _compile_cfunc(fn, signature, **global_names):
     return cfunc(signature, cache=True)(made)
 
 
-_CALIBRATION: tuple[Offsets | None, str] | None = None
 _STEPS: dict[int, object] = {}
 _DISPATCH: list = []
 
 
-def _probe(nuserdata: int, pairs: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """Boxes touching in pairs; with ``pairs > 1`` also a motor with activation (``na > 0``)."""
-    spec = mujoco.MjSpec()
-    spec.nuserdata = nuserdata
-    for q in range(pairs):
-        for z in (0.0, 0.15):
-            body = spec.worldbody.add_body(pos=[q, 0.0, 1.0 + z])
-            joint = body.add_freejoint(name=f"j{q}{z}")
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.1])
-            if pairs > 1:
-                motor = spec.add_actuator(trntype=mujoco.mjtTrn.mjTRN_JOINT, target=joint.name)
-                motor.dyntype, motor.dynprm[0] = mujoco.mjtDyn.mjDYN_FILTER, 0.1
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    return model, data
-
-
-def _words(address: int, start: int, stop: int, dtype) -> np.ndarray:
-    return np.frombuffer(ctypes.string_at(address + start, stop - start), dtype=dtype)
-
-
-def _find(address: int, start: int, value: int, dtype, limit: int = 1 << 16) -> int:
-    """The offset (after ``start``) of the field holding ``value``, read 256 bytes at a time
-    (never far past the struct's fields), or -1. Of consecutive pointer fields holding the same
-    address (empty arrays before a non-empty one) the last is the one that owns it."""
-    size = np.dtype(dtype).itemsize
-    start -= start % size
-    for at in range(start, start + limit, 256):
-        hit = np.flatnonzero(_words(address, at, at + 256, dtype) == value)
-        if hit.size:
-            at += int(hit[0]) * size
-            while _words(address, at + size, at + 2 * size, dtype)[0] == value:
-                at += size
-            return at
-    return -1
-
-
-def _locate(model: mujoco.MjModel, data: mujoco.MjData) -> Offsets:
-    after = data.warning.number.ctypes.data - data._address - 4  # the solver stats come first
-    base = data.contact.dist.ctypes.data  # mjContact's first member
-    ncon, data.ncon = data.ncon, 6209758  # a value no other int of the struct holds
-    try:
-        ncon_at = _find(data._address, after, 6209758, np.int32)
-    finally:
-        data.ncon = ncon
-    return Offsets(
-        _find(model._address, 0, model.nuserdata, np.int64, 4096),
-        _find(data._address, after, data.userdata.ctypes.data, np.int64),
-        ncon_at,
-        _find(data._address, after, base, np.int64),
-        data.contact.geom.strides[0],
-        data.contact.geom.ctypes.data - base,
-    )
-
-
-def verify(off: Offsets, model: mujoco.MjModel, data: mujoco.MjData) -> str:
-    """What the offsets get wrong on this model and data ("" when they read it right)."""
-
-    def word(address: int, at: int, dtype) -> int:
-        return int(_words(address, at, at + np.dtype(dtype).itemsize, dtype)[0])
-
-    if min(off) < 0:
-        return "a field was not found"
-    if word(model._address, off.nuserdata, np.int64) != model.nuserdata:
-        return "mjModel.nuserdata"
-    if word(data._address, off.userdata, np.int64) != data.userdata.ctypes.data:
-        return "mjData.userdata"
-    if word(data._address, off.ncon, np.int32) != data.ncon or data.ncon < 2:
-        return "mjData.ncon"
-    base = word(data._address, off.contact, np.int64)
-    if base != data.contact.dist.ctypes.data or off.contact_size != data.contact.geom.strides[0]:
-        return "mjData.contact"
-    for q in range(data.ncon):
-        got = _words(base, q * off.contact_size + off.contact_geom,
-                     q * off.contact_size + off.contact_geom + 8, np.int32)  # fmt: skip
-        if list(got) != list(data.contact.geom[q]):
-            return "mjContact.geom"
-    return ""
-
-
 def calibrate() -> tuple[Offsets | None, str]:
-    """The offsets, found on one probe and verified on another (once per process), or ``None``
-    and why not."""
-    global _CALIBRATION
-    if _CALIBRATION is None:
-        try:
-            _mj_step_symbol()
-            off = _locate(*_probe(3001, 1))
-            wrong = verify(off, *_probe(4999, 2))
-            _CALIBRATION = (None, f"{wrong} could not be verified") if wrong else (off, "")
-        except Exception as exc:  # an unknown layout: the loop runs instead
-            _CALIBRATION = (None, f"{type(exc).__name__}: {exc}")
-    return _CALIBRATION
+    """The struct offsets (:mod:`.callback_layout`), or ``None`` and why not."""
+    return callback_layout.calibrate(_mj_step_symbol)
 
 
 def unsupported(spec: RunSpec) -> str | None:
@@ -325,12 +223,14 @@ def unsupported(spec: RunSpec) -> str | None:
 
 def _step_for(kernel: CompiledStep):
     """The compiled world step of a kernel (one per controller kind and process)."""
-    if kernel.version not in _STEPS:
-        off = calibrate()[0]
-        fn = _world_step(kernel.version, off.ncon, off.contact, off.contact_size, off.contact_geom)
-        sig = types.void(types.int64, types.int64, types.int64)
-        _STEPS[kernel.version] = _compile_cfunc(fn, sig, _KERNEL=kernel.function)
-    return _STEPS[kernel.version]
+    with _LOCK:
+        if kernel.version not in _STEPS:
+            off = calibrate()[0]
+            sig = types.void(types.int64, types.int64, types.int64)
+            fn = _world_step(kernel.version, off.ncon, off.contact, off.contact_size,
+                             off.contact_geom)  # fmt: skip
+            _STEPS[kernel.version] = _compile_cfunc(fn, sig, _KERNEL=kernel.function)
+        return _STEPS[kernel.version]
 
 
 _LOCK = threading.Lock()
@@ -376,7 +276,7 @@ class World:
 
     def __init__(self, spec: RunSpec) -> None:
         self.spec = spec
-        self.parts = parts = make_parts(spec, USERDATA)
+        self.parts = parts = make_parts(spec)
         parts.scene.reset()
         self.backend = b = CompiledBackend(parts, np.random.default_rng(spec.scenario.seed))
         n, data = spec.n_drones, parts.scene.data

@@ -39,9 +39,8 @@ class LoopParts:
     watch: Watch
 
 
-def make_scene(spec: RunSpec, userdata: int = 0) -> Scene:
-    """The composed MuJoCo scene: the model ``run`` steps and ``export-model`` writes
-    (``userdata``: the size of ``mjData.userdata``, for the callback engine)."""
+def make_scene(spec: RunSpec) -> Scene:
+    """The composed MuJoCo scene: the model ``run`` steps and ``export-model`` writes."""
     ph = spec.scenario.physics
     return build_scene(
         spec.platforms,
@@ -50,7 +49,6 @@ def make_scene(spec: RunSpec, userdata: int = 0) -> Scene:
         gravity=ph.gravity,
         floor_collisions=ph.floor_collisions,
         rotor_route=ph.rotor_route,
-        nuserdata=userdata,
     )
 
 
@@ -59,8 +57,8 @@ def mixer_for(scene: Scene) -> Mixer:
     return Mixer(scene.rotor_xy, scene.yaw_coeff, scene.thrust_min, scene.thrust_max)
 
 
-def make_parts(spec: RunSpec, userdata: int = 0) -> LoopParts:
-    scene = make_scene(spec, userdata)
+def make_parts(spec: RunSpec) -> LoopParts:
+    scene = make_scene(spec)
     plant = Plant(scene, Truth(spec.effects, spec.n_drones), spec.downwash)
     mixer = mixer_for(scene)
     controller = controller_class(spec.controller_kind)(

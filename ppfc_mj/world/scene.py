@@ -328,7 +328,6 @@ def build_scene(
     gravity: float = 9.8,
     floor_collisions: bool = False,
     rotor_route: str = "actuators",
-    nuserdata: int = 0,
 ) -> Scene:
     """Compose one quadrotor per platform into the arena and compile it.
 
@@ -341,8 +340,6 @@ def build_scene(
             each other.
         rotor_route: how rotor thrusts reach the bodies: ``"actuators"`` (site motors) or
             ``"wrench"`` (the same forces as external wrenches; no actuators in the model).
-        nuserdata: size of ``mjData.userdata`` (the callback engine keeps its world's address
-            there, :mod:`ppfc_mj.sim.callback`; it changes nothing else).
 
     Raises:
         ScenarioError: a ``ValueError`` naming the bad argument, before MuJoCo sees anything.
@@ -377,7 +374,6 @@ def build_scene(
     arena.copy_during_attach = True
     arena.option.timestep = timestep
     arena.option.gravity = [0.0, 0.0, -gravity]
-    arena.nuserdata = nuserdata
     drone = _DroneTemplate(
         mujoco.MjSpec.from_file(str(models / "quadrotor.xml")), actuators=rotor_route == "actuators"
     )
