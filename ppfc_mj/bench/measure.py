@@ -28,12 +28,13 @@ EXIT_MEASURED, EXIT_MISSED = 0, 1
 
 def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
                        controller: str = "ppfc", world: bool = False,
-                       coupling: str | None = None):  # fmt: skip
+                       coupling: str | None = None, engine: str = "auto"):  # fmt: skip
     """``n`` paper drones in a grid on the paper's helix, flown by ``controller`` on ``backend``
-    with ``coupling`` (None: the build's), never stopped by a breach; ``world``: :data:`WORLD`."""
+    with ``coupling`` (None: the build's) on ``engine`` (``controller.engine``), never stopped by
+    a breach; ``world``: :data:`WORLD`."""
     from ppfc_mj.api import parse_scenario
 
-    ctrl = {"kind": controller, "backend": backend, "on_breach": "continue"}
+    ctrl = {"kind": controller, "backend": backend, "on_breach": "continue", "engine": engine}
     return parse_scenario(
         {
             "name": f"bench_grid_{n}",
@@ -85,14 +86,18 @@ def closed_step_us(scenario) -> tuple[float, object]:
     return result.wall_time_s / max(1, result.steps) * 1e6, result
 
 
-def _measure(scenario, steps: int, repeat: int) -> tuple[float, float, float | None, object]:
-    """Fastest bare and closed step of ``repeat`` alternate runs, and the recorded step."""
-    bare, closed = [], []
+def _measure(scenario, steps: int, repeat: int, also=None) -> tuple:
+    """Fastest bare and closed step of ``repeat`` alternate runs, and the recorded step; with
+    ``also`` (the same run on the callback engine), its fastest closed step too, alternating."""
+    bare, closed, other = [], [], []
     for _ in range(repeat):
         bare.append(bare_step_us(scenario, steps))
         c, result = closed_step_us(scenario)
         closed.append(c)
-    return min(bare), min(closed), _recorded_us(result, min(closed)), result
+        if also is not None:
+            other.append(closed_step_us(also)[0])
+    measured = min(bare), min(closed), _recorded_us(result, min(closed)), result
+    return (*measured, min(other)) if also is not None else measured
 
 
 def _recorded_us(result, closed: float) -> float | None:
@@ -179,13 +184,19 @@ def run_benchmark(
     for n in drones:
         k = steps or DEFAULT_STEPS.get(n, max(200, 100000 // max(n, 1)))
         for route in routes:
-            s = formation_scenario(n, route, k, backend, controller, world)
-            bare, closed, recorded, result = _measure(s, k, repeat)
+            s = formation_scenario(n, route, k, backend, controller, world, engine="loop")
+            cb = None
+            if backend == "numba":  # the same run on the callback engine, in the same repeats
+                also = formation_scenario(n, route, k, backend, controller, world, None, "callback")
+                bare, closed, recorded, result, cb = _measure(s, k, repeat, also)
+            else:
+                bare, closed, recorded, result = _measure(s, k, repeat)
             row = {
                 "drones": n,
                 "route": route,
                 "controller": controller,
                 "backend": backend,
+                "engine": "python",
                 "world": world,
                 "steps": k,
                 "bare_us": round(bare, 2),
@@ -198,8 +209,15 @@ def run_benchmark(
                 "status": result.status,
             }
             rows.append(row)
+            if cb is not None:  # the callback engine's row: no recording measured
+                rtf = round(s.physics.timestep / (cb * 1e-6), 1)
+                rows.append({**row, "engine": "callback", "closed_us": round(cb, 2),
+                             "ratio": round(cb / bare, 3), "closed_us_per_drone": round(cb / n, 3),
+                             "recorded_us": None, "recording_overhead": None,
+                             "real_time_factor": rtf})  # fmt: skip
             if on_row is not None:
-                on_row(row)
+                for r in rows[-2 if cb is not None else -1 :]:
+                    on_row(r)
     report: dict = {"controller": controller, "backend": backend, "world": world, "rows": rows}
     paper = ROOT / "scenarios" / "paper.yaml"
     overrides = controller_overrides(controller, backend)

@@ -5,11 +5,12 @@ from __future__ import annotations
 import textwrap
 
 TARGETS = {"ratio_n4": 2.5, "ratio_n64": 1.5, "recording_overhead": 0.20, "paper_end_to_end_s": 3.0,
-           "ratio_world_n4": 3.0}  # fmt: skip
+           "ratio_world_n4": 3.0, "callback_ratio_n4": 1.2, "callback_ratio_n64": 1.2}  # fmt: skip
 """Speed targets (upper limits): closed-loop over bare ``mj_step`` time per physics step at 4 and
 64 drones; ``write_recording()`` time over ``simulate()`` time of paper.yaml's 40 s run; seconds
 for ``ppfc-mj run scenarios/paper.yaml`` in a fresh process; with ``--world`` (every world
-effect on), closed loop over bare ``mj_step`` at 4 drones."""
+effect on), closed loop over bare ``mj_step`` at 4 drones; the callback engine
+(``controller.engine: callback``) over bare ``mj_step`` at 4 and 64 drones."""
 
 
 def _target(what: str, value: float, target: float, unit: str) -> dict:
@@ -24,7 +25,9 @@ def _targets(report: dict) -> dict:
     compared with it (their runs are 0.5-10 s long, where the recording's fixed cost weighs more),
     so ``--quick`` leaves it unmeasured.
     """
-    rows = {(r["drones"], r["route"]): r for r in report["rows"]}
+    rows, callback = {}, {}
+    for r in report["rows"]:
+        (callback if r.get("engine") == "callback" else rows)[(r["drones"], r["route"])] = r
     name = report.get("controller", "ppfc")
     out = {}
     world = report.get("world", False)
@@ -36,6 +39,12 @@ def _targets(report: dict) -> dict:
                     f"mj_step time per step, {n} drones, {route} route"
                 )
                 out[f"{key}_{route}"] = _target(what, rows[(n, route)]["ratio"], TARGETS[key], "x")
+    for n in () if world else (4, 64):
+        for route in ("actuators", "wrench"):
+            if (n, route) in callback:
+                what = f"callback engine ({name}) / bare mj_step time per step, {n} drones, {route}"
+                key, v = f"callback_ratio_n{n}", callback[(n, route)]["ratio"]
+                out[f"{key}_{route}"] = _target(what, v, TARGETS[key], "x")
     if "paper" in report and report["paper"]["recording_overhead"] is not None:
         steps = report["paper"]["steps"]
         what = (
@@ -52,11 +61,13 @@ def _targets(report: dict) -> dict:
 
 
 _HEADER = (
-    f"{'N':>4} {'route':<9} {'bare us':>9} {'closed us':>10} {'ratio':>6} {'us/drone':>8} "
-    f"{'+record us':>11} {'rec +%':>7} {'RTF':>7}"
+    f"{'N':>4} {'route':<9} {'engine':<8} {'bare us':>9} {'closed us':>10} {'ratio':>6} "
+    f"{'us/drone':>8} {'+record us':>11} {'rec +%':>7} {'RTF':>7}"
 )
 _LEGEND = (
-    "Per physics step: bare = mj_step alone; closed = the closed loop; ratio = closed / bare; "
+    "Per physics step: bare = mj_step alone; closed = the closed loop (engine python: the loop "
+    "calls the compiled step and mj_step from Python; callback: inside mj_step's control "
+    "callback); ratio = closed / bare; "
     "+record = closed plus write_recording() time per step; rec +% = write_recording() time / "
     "closed-loop time of that row's run (its steps). The recording has a fixed cost per run "
     "(the summary, the blueprint, the file), so these short runs show far more than paper.yaml's "
@@ -69,7 +80,8 @@ def _format_row(r: dict) -> str:
     rec = "-" if r["recorded_us"] is None else f"{r['recorded_us']:.1f}"
     over = "-" if r["recording_overhead"] is None else f"{100 * r['recording_overhead']:.1f}"
     return (
-        f"{r['drones']:>4} {r['route']:<9} {r['bare_us']:>9.1f} {r['closed_us']:>10.1f} "
+        f"{r['drones']:>4} {r['route']:<9} {r.get('engine', 'python'):<8} {r['bare_us']:>9.1f} "
+        f"{r['closed_us']:>10.1f} "
         f"{r['ratio']:>6.2f} {r['closed_us'] / r['drones']:>8.2f} {rec:>11} {over:>7} "
         f"{r['real_time_factor']:>7.1f}"
     )
