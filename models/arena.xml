@@ -9,8 +9,8 @@
   <compiler angle="radian" autolimits="true"/>
 
   <option gravity="0 0 -9.8" timestep="0.001"/>
-  <!-- mjData.userdata: where the callback engine (ppfc_mj.sim.callback) finds a world's record -->
-  <size nuserdata="2"/>
+  <!-- Where the callback engine (ppfc_mj.sim.callback) finds the record of a run's world. -->
+  <custom><numeric name="ppfc_world" size="2"/></custom>
 
   <visual>
     <quality shadowsize="0" offsamples="0"/>

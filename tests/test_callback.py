@@ -59,6 +59,7 @@ STOPS = {  # what happens mid-run: breaches, stops, divergence, faults, contacts
     "fault_wrench_route": ("rotor_fault", "duration=0.5", "physics.rotor_route=wrench",
                            "faults=[{drone: 1, rotor: 0, time: 0.2, thrust_factor: 0.5}]"),
     "pid": ("paper", "duration=0.7", "controller.kind=pid"),
+    "mujoco_resets_the_data": ("../tests/scenarios_fail/diverging", "duration=0.1"),
 }  # fmt: skip
 
 
@@ -69,7 +70,8 @@ def test_stops_faults_and_contacts_are_the_loops(case) -> None:
     a, b = run(_spec(path, *sets)), run(_spec(path, *sets, engine="callback"))
     kinds = {e.kind for e in a.events}
     expected = {"breach_stop": "funnel_breach", "breach_continue_diverges": "diverged",
-                "contact": "contact", "faults": "fault", "fault_wrench_route": "fault"}  # fmt: skip
+                "contact": "contact", "faults": "fault", "fault_wrench_route": "fault",
+                "mujoco_resets_the_data": "diverged"}  # fmt: skip
     assert expected.get(case, "funnel_breach") in kinds, (case, a.status, kinds)
     _assert_same(a, b)
 
@@ -77,9 +79,9 @@ def test_stops_faults_and_contacts_are_the_loops(case) -> None:
 def test_run_batch_equals_run_for_samples_of_one_scene() -> None:
     path = ROOT / "scenarios" / "paper_safe.yaml"
     noise = "sensors={position_noise: 0.001, velocity_noise: 0.02}"
-    moved = ("drones=[{position: [2.0, 2.0, 0.0]}, {position: [1.75, 1.7, 0.0], offset: [-0.4, 0, "
-             "0]}, {position: [1.25, 1.3, 0.0], offset: [-0.8, 0, 0]}, {position: [0.8, 0.85, 0.1], "
-             "offset: [-1.2, 0, 0]}]")  # fmt: skip
+    at = ([2.0, 2.0, 0.0], [1.75, 1.7, 0.0], [1.25, 1.3, 0.0], [0.8, 0.85, 0.1])
+    moved = "drones=[" + ", ".join(f"{{position: {p}, offset: [{-0.4 * i}, 0, 0]}}"
+                                   for i, p in enumerate(at)) + "]"  # fmt: skip
     sets = [  # seeds, noise, initial positions, durations, a stop; one spec on numpy (the loop)
         ("duration=0.5", "seed=1", noise),
         ("duration=0.4", "seed=2", noise, moved),
@@ -148,7 +150,8 @@ def test_a_layout_that_cannot_be_verified_falls_back_to_the_loop(monkeypatch, ca
     verify = callback_layout.verify
     assert verify(off, model, data) == ""
     assert verify(off._replace(ncon=off.ncon + 4), model, data) == "mjData.ncon"
-    assert verify(off._replace(userdata=off.userdata - 8), model, data) == "mjData.userdata"
+    moved_pointer = off._replace(numeric_data=off.numeric_data - 8)
+    assert verify(moved_pointer, model, data) == "mjModel.numeric_data"
     path = ROOT / "scenarios" / "paper_safe.yaml"
     a = run(_spec(path, "duration=0.2"))
     failed = (None, "mjData.ncon could not be verified")

@@ -4,9 +4,12 @@ MuJoCo calls its control callback (``mjcb_control``) inside every ``mj_step``, a
 and the velocity stage, before actuation: where :mod:`ppfc_mj.sim.loop` calls the kernel, with
 the contacts of the configuration the step starts from (those the loop reads after ``mj_step``).
 One compiled callback serves the process while a run needs it (:func:`installed`: removed after,
-also on Ctrl-C and errors). It finds the world of the ``mjData`` it is given through
-``mjData.userdata`` (a marker and the address of the world's *record*: its buffers, status word,
-step and event buffer) and calls through the record the step of that world's controller kind:
+also on Ctrl-C and errors). Every run has its own ``MjModel``; the callback finds the world of
+the model it is given through the model's custom numbers (``numeric`` "ppfc_world" of
+``models/arena.xml``: a marker and the address of the world's *record*: its buffers, its
+``mjData``, status word, step and event buffer; ``mjData.userdata`` would not do: MuJoCo's
+automatic reset of a diverging ``mjData`` clears it) and calls, for the world's own ``mjData``
+only, through the record the step of that world's controller kind:
 the loop's kernel (:func:`~ppfc_mj.sim.kernel.kernel_for`) and then what the loop does in Python
 (the breach events, the first contact of each drone pair). It never raises: it sets the status
 word, which the host reads between chunks. The host steps a world in chunks that end where the
@@ -16,9 +19,13 @@ calls the last step's kernel itself, as the loop does (no ``mj_step`` after it).
 stops (breach with ``on_breach: stop``, divergence), the callback does nothing more for it; the
 physics of the chunk's remaining steps (at most one) is not part of the result.
 
-The offsets the callback reads (``mjModel.nuserdata``; ``mjData.userdata``, ``ncon``,
-``contact``; ``mjContact``'s size and ``geom``) are found on a probe model and verified on a
-second (:func:`calibrate`); where they cannot be, runs fall back to the loop with a notice.
+The offsets the callback reads (``mjModel.nnumericdata`` and ``numeric_data``; ``mjData.ncon``
+and ``contact``; ``mjContact``'s size and ``geom``) are found on a probe model and verified on a
+second (:mod:`.callback_layout`); where they cannot be, runs fall back to the loop with a notice.
+One difference is left, in theory: a state that only MuJoCo's position or velocity check finds
+bad (NaN or beyond 1e10, yet within the kernel's runaway distance after the acceleration check
+passed) is reset by ``mj_step`` before the callback sees it, where the loop's kernel sees it
+first; the run stops as diverged on both, with another reason.
 """
 
 from __future__ import annotations
@@ -66,11 +73,11 @@ __all__ = ["calibrate", "unsupported", "installed", "World", "fly_one", "Offsets
 
 R = IntEnum(  # the fields of a world's record (int64)
     "R", "STATUS K STOP CODE FN F NF IX NIX CF NCF CI NCI LOG ROWS COLS GEOMS NGEOM EVENTS VALUES "
-    "CAP NEV IOTA SNAP NSNAP", start=0)  # fmt: skip
+    "CAP NEV IOTA SNAP NSNAP DATA", start=0)  # fmt: skip
 _RLEN = len(R)
 RUNNING, STOPPED, MISALIGNED, OVERFLOW = range(4)  # R.STATUS
 BREACH, CONTACT = 1, 2  # event kinds: (kind, step, drone or i, axis or j)
-USERDATA = 2  # mjData.userdata: [marker, record address] (int64 bits)
+WORLD = 2  # the model's numeric "ppfc_world" (models/arena.xml): [marker, record] (int64 bits)
 _MARKER = 0x7070_6663_6D6A_0017
 _INPUTS, _NEW, _STOP = int(Code.INPUTS), int(Code.NEW_BREACH), int(Code.STOP)
 _DIVERGED, _HALT = int(Code.DIVERGED), int(Code.DIVERGED | Code.BAD_THRUST)
@@ -101,15 +108,18 @@ def _fly(model, data, record, n):
             return
 
 
-def _dispatcher(nuserdata_at: int, userdata_at: int):
+def _dispatcher(nnumericdata_at: int, numeric_at: int):
     def dispatch(model, data):
-        """The control callback: the step of the world whose record ``userdata`` names."""
+        """The control callback: the step of the world whose record the model names (its
+        ``numeric`` data: untouched by MuJoCo's resets of mjData), for that world's data."""
         m, d = address_of(model), address_of(data)
-        if carray(i64_pointer(m + nuserdata_at), 1)[0] < USERDATA:
+        if carray(i64_pointer(m + nnumericdata_at), 1)[0] < WORLD:
             return
-        ud = carray(i64_pointer(carray(i64_pointer(d + userdata_at), 1)[0]), USERDATA)
-        if ud[0] == _MARKER:
-            call_at(carray(i64_pointer(ud[1]), _RLEN)[R.FN], m, d, ud[1])
+        mark = carray(i64_pointer(carray(i64_pointer(m + numeric_at), 1)[0]), WORLD)
+        if mark[0] == _MARKER:
+            r = carray(i64_pointer(mark[1]), _RLEN)
+            if r[R.DATA] == d:
+                call_at(r[R.FN], m, d, mark[1])
 
     return dispatch
 
@@ -243,7 +253,7 @@ def _ready() -> None:
         if not _DISPATCH:
             off = calibrate()[0]
             sig = types.void(types.voidptr, types.voidptr)
-            dispatch = _compile_cfunc(_dispatcher(off.nuserdata, off.userdata), sig)
+            dispatch = _compile_cfunc(_dispatcher(off.nnumericdata, off.numeric_data), sig)
             proto = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
             _DISPATCH.extend([dispatch, ctypes.cast(dispatch.address, proto)])
             _fly(0, 0, np.zeros(_RLEN, np.int64).ctypes.data, 0)
@@ -292,7 +302,7 @@ class World:
             r[field] = array.ctypes.data
         r[R.NF], r[R.NIX], r[R.NCF], r[R.NCI] = f.size, ix.size, cf.size, ci.size
         r[R.ROWS], r[R.COLS], r[R.NGEOM], r[R.CAP] = *log.shape, self.geoms.size, cap
-        r[R.NSNAP] = self.snap.size
+        r[R.NSNAP], r[R.DATA] = self.snap.size, data._address
         r[R.IOTA] = int(type(parts.controller).compiled().telemetry["iota"])
         r[R.FN] = _step_for(b.kernel).address
         _ready()
@@ -306,7 +316,10 @@ class World:
         b, r, scene, n_steps = self.backend, self.record, self.parts.scene, self.spec.timing.n_steps
         faults, k = list(self.spec.faults), 0
         addresses = (scene.model._address, scene.data._address, r.ctypes.data)
-        scene.data.userdata.view(np.int64)[:USERDATA] = [_MARKER, r.ctypes.data]
+        mark = scene.model.numeric_data[:WORLD]  # the arena's first numeric (models/arena.xml)
+        if scene.model.nnumeric < 1 or scene.model.numeric_size[0] != WORLD:
+            raise RuntimeError("the scene has no numeric 'ppfc_world' for the callback engine")
+        mark.view(np.int64)[:] = [_MARKER, r.ctypes.data]
         try:
             while r[R.STATUS] == RUNNING and k <= n_steps:
                 if self.cancel.is_set():
@@ -324,11 +337,13 @@ class World:
                 if faults:
                     end = min(end, faults[0].step)
                 _fly(*addresses, end - k)
+                if r[R.STATUS] == RUNNING and r[R.K] != end:  # never loop without progress
+                    raise RuntimeError(f"the control callback ran {r[R.K] - k} of {end - k} steps")
                 k = int(r[R.K])
                 if on_chunk is not None:
                     on_chunk(k)
         finally:
-            scene.data.userdata[:USERDATA] = 0.0
+            mark[:] = 0.0
 
     def _fault(self, fault, k: int) -> None:
         self.backend.apply_fault(fault)

@@ -22,8 +22,8 @@ __all__ = ["Offsets", "calibrate", "verify"]
 class Offsets(NamedTuple):
     """Byte offsets in MuJoCo's structs (found by :func:`calibrate`)."""
 
-    nuserdata: int  # mjModel.nuserdata (int64)
-    userdata: int  # mjData.userdata (pointer)
+    nnumericdata: int  # mjModel.nnumericdata (int64)
+    numeric_data: int  # mjModel.numeric_data (pointer)
     ncon: int  # mjData.ncon (int32)
     contact: int  # mjData.contact (pointer)
     contact_size: int  # sizeof(mjContact)
@@ -33,10 +33,12 @@ class Offsets(NamedTuple):
 _CALIBRATION: tuple[Offsets | None, str] | None = None
 
 
-def _probe(nuserdata: int, pairs: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """Boxes touching in pairs; with ``pairs > 1`` also a motor with activation (``na > 0``)."""
+def _probe(numeric: int, pairs: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """Boxes touching in pairs, ``numeric`` custom numbers; with ``pairs > 1`` also a motor with
+    activation (``na > 0``) and user data: arrays that are empty in the other probe."""
     spec = mujoco.MjSpec()
-    spec.nuserdata = nuserdata
+    spec.add_numeric(name="probe", size=numeric)
+    spec.nuserdata = 5 * (pairs - 1)
     for q in range(pairs):
         for z in (0.0, 0.15):
             body = spec.worldbody.add_body(pos=[q, 0.0, 1.0 + z])
@@ -80,8 +82,8 @@ def _locate(model: mujoco.MjModel, data: mujoco.MjData) -> Offsets:
     finally:
         data.ncon = ncon
     return Offsets(
-        _find(model._address, 0, model.nuserdata, np.int64, 4096),
-        _find(data._address, after, data.userdata.ctypes.data, np.int64),
+        _find(model._address, 0, model.nnumericdata, np.int64, 4096),
+        _find(model._address, 0, model.numeric_data.ctypes.data, np.int64),
         ncon_at,
         _find(data._address, after, base, np.int64),
         data.contact.geom.strides[0],
@@ -97,10 +99,10 @@ def verify(off: Offsets, model: mujoco.MjModel, data: mujoco.MjData) -> str:
 
     if min(off) < 0:
         return "a field was not found"
-    if word(model._address, off.nuserdata, np.int64) != model.nuserdata:
-        return "mjModel.nuserdata"
-    if word(data._address, off.userdata, np.int64) != data.userdata.ctypes.data:
-        return "mjData.userdata"
+    if word(model._address, off.nnumericdata, np.int64) != model.nnumericdata:
+        return "mjModel.nnumericdata"
+    if word(model._address, off.numeric_data, np.int64) != model.numeric_data.ctypes.data:
+        return "mjModel.numeric_data"
     if word(data._address, off.ncon, np.int32) != data.ncon or data.ncon < 2:
         return "mjData.ncon"
     base = word(data._address, off.contact, np.int64)
