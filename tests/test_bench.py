@@ -27,15 +27,16 @@ def fake(monkeypatch, tmp_path):
     state = {"overhead": 0.48, "ratio": 2.0}
     monkeypatch.chdir(tmp_path)
 
-    def measure(scenario, steps, repeat):
+    def measure(scenario, steps, repeat, also=None):
         closed = 10.0
         n_steps = round(scenario.duration / 0.001)
-        return (
+        out = (
             closed / state["ratio"],
             closed,
             closed * (1 + state["overhead"]),
             SimpleNamespace(status="completed", steps=n_steps),
         )
+        return out if also is None else (*out, 1.1 * closed / state["ratio"])  # callback engine
 
     monkeypatch.setattr(measured, "_measure", measure)
     monkeypatch.setattr(measured, "_end_to_end", lambda path, repeat, overrides=(): {
@@ -57,8 +58,11 @@ def test_rows_are_printed_once(fake, capsys):
     code, out = bench_main(capsys, "--routes", "actuators", "wrench")
     assert code == 0
     assert out.count(bench._HEADER) == 1
-    assert sum(line.startswith("   4 actuators") for line in out.splitlines()) == 1
-    assert sum(line.startswith("   4 wrench") for line in out.splitlines()) == 1
+    for route in ("actuators", "wrench"):  # a row per engine
+        for engine in ("python", "callback"):
+            start = f"   4 {route:<9} {engine:<8}"
+            assert sum(line.startswith(start) for line in out.splitlines()) == 1
+    assert "callback engine (ppfc) / bare mj_step time per step, 4 drones, wrench: 1.10x" in out
 
 
 def test_a_missed_target_names_what_it_measures_and_exits_0(fake, capsys):
@@ -151,8 +155,9 @@ def test_a_short_real_run(monkeypatch, tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 0
     assert "closed loop: controller ppfc, backend numba" in out
-    row = next(line for line in out.splitlines() if line.startswith("   4 wrench"))
-    bare, closed, ratio = (float(v) for v in row.split()[2:5])
-    # Only consistency: on a shared 2-core machine a 300-step timing can come out either way.
-    assert bare > 0 and closed > 0 and ratio == pytest.approx(closed / bare, rel=0.02)
+    for engine in ("python", "callback"):
+        row = next(line for line in out.splitlines() if line.startswith(f"   4 wrench    {engine}"))
+        bare, closed, ratio = (float(v) for v in row.split()[3:6])
+        # Only consistency: on a shared 2-core machine a 300-step timing can come out either way.
+        assert bare > 0 and closed > 0 and ratio == pytest.approx(closed / bare, rel=0.02)
     assert list(tmp_path.iterdir()) == []
