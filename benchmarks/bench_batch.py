@@ -5,13 +5,13 @@ a process pool over ``ppfc_mj.simulate`` on the loop engine, with the same rows.
     PYTHONPATH=. python benchmarks/bench_batch.py --samples 8 --duration 5
     PYTHONPATH=. python benchmarks/bench_batch.py --scenarios     # every shipped file, both engines
 
-Each sample is paper_safe.yaml with its own seed, its followers' initial positions jittered by up
-to 2 cm (so the runs differ) and light sensor noise (so the seed matters). A row is the run's
-summary (``ppfc_mj.analysis.metrics.summarize``) plus a digest of its logged positions; the two
-executors must give identical rows. Both use ``--workers`` cores (threads or processes); the wall
-times include building the runs (specs in the parent; the pool builds its own). Writes
-``benchmarks/results/batch.json``. On a shared machine absolute times are noisy: the ratio of the
-two, measured in one run, and the load average are recorded with them.
+Each sample is paper_safe.yaml with its own seed and its followers' initial positions jittered by
+up to 2 cm (so the runs differ); ``--noise`` adds light sensor noise (so the seed matters too).
+A row is the run's summary (``ppfc_mj.analysis.metrics.summarize``) plus a digest of its logged
+positions; the two executors must give identical rows. Both use ``--workers`` cores (threads or
+processes); the wall times include building the runs (specs in the parent; the pool builds its
+own). Writes ``benchmarks/results/batch.json``. On a shared machine absolute times are noisy:
+the ratio of the two, measured in one run, and the load average are recorded with them.
 """
 
 from __future__ import annotations
@@ -35,6 +35,9 @@ OFFSETS = [(0.0, 0, 0), (-0.4, 0, 0), (-0.8, 0, 0), (-1.2, 0, 0)]
 NOISE = "sensors={position_noise: 0.0005, velocity_noise: 0.005}"
 
 
+NOISY = False  # --noise: every sample also has light sensor noise (its seed then matters)
+
+
 def overrides(k: int, duration: float, engine: str) -> list[str]:
     rng = np.random.default_rng([17, k])
     drones = []
@@ -42,8 +45,8 @@ def overrides(k: int, duration: float, engine: str) -> list[str]:
         jitter = rng.uniform(-0.02, 0.02, 3) * [1, 1, 0] if i else 0.0
         q = [float(x) for x in np.asarray(p) + jitter]
         drones.append(f"{{position: [{q[0]!r}, {q[1]!r}, {q[2]!r}], offset: {list(h)}}}")
-    return [f"duration={duration}", f"seed={k}", NOISE, "drones=[" + ", ".join(drones) + "]",
-            f"controller.engine={engine}"]  # fmt: skip
+    return [f"duration={duration}", f"seed={k}", *([NOISE] if NOISY else []),
+            "drones=[" + ", ".join(drones) + "]", f"controller.engine={engine}"]  # fmt: skip
 
 
 def spec(k: int, duration: float, engine: str):
@@ -65,12 +68,13 @@ def row(result) -> dict:
     return {"summary": summary, "positions_sha256": digest, "status": result.status}
 
 
-def pool_row(args: tuple[int, float]) -> dict:
+def pool_row(args: tuple[int, float, bool]) -> dict:
     """One sample as the process pool runs it: build, ``simulate`` on the loop engine, row."""
     from ppfc_mj.api import simulate
     from ppfc_mj.scenario import read_scenario
 
-    k, duration = args
+    global NOISY
+    k, duration, NOISY = args
     result = simulate(read_scenario(SCENE, overrides(k, duration, "loop")), progress=False)
     return row(result)
 
@@ -102,11 +106,14 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=40.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--scenarios", action="store_true", help="check every shipped scenario")
+    ap.add_argument("--noise", action="store_true", help="light sensor noise in every sample")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "batch.json")
     args = ap.parse_args()
     if args.scenarios:
         print(json.dumps(check_scenarios(), indent=1))
         return 0
+    global NOISY
+    NOISY = args.noise
     from ppfc_mj.sim.batch import batch_unsupported, run_batch
 
     load0 = os.getloadavg()
@@ -127,13 +134,15 @@ def main() -> int:
     ctx = multiprocessing.get_context("spawn")  # fresh interpreters, as the sweep's pool
     t3 = time.perf_counter()
     with ctx.Pool(args.workers) as pool:
-        rows_pool = pool.map(pool_row, [(k, args.duration) for k in range(n)], chunksize=4)
+        work = [(k, args.duration, NOISY) for k in range(n)]
+        rows_pool = pool.map(pool_row, work, chunksize=4)
     t4 = time.perf_counter()
     load1 = os.getloadavg()
     same = rows_threads == rows_pool
     unequal = [k for k in range(n) if rows_threads[k] != rows_pool[k]]
     report = {
-        "what": f"{n} samples of paper_safe.yaml, {args.duration:g} s each, {args.workers} workers",
+        "what": f"{n} samples of paper_safe.yaml, {args.duration:g} s each, {args.workers} workers"
+        + (", sensor noise" if NOISY else ""),
         "threads_engine_s": round(t2 - t0, 2),
         "threads_build_specs_s": round(t1 - t0, 2),
         "process_pool_loop_s": round(t4 - t3, 2),
