@@ -28,9 +28,8 @@ from mujoco import MjData
 
 from ppfc_mj.build import RunSpec
 from ppfc_mj.sim.events import Code, breach_events, contact_events, obstacle_events
-from ppfc_mj.sim.neighbours import fold_watched
 from ppfc_mj.sim.parts import LoopParts, make_parts
-from ppfc_mj.sim.result import RunResult, SafetyEvent
+from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble
 from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.obstacles import obstacle_contacts
 
@@ -55,6 +54,13 @@ def run(
             before its ``mj_step``: for checks that need every step, such as a brute-force
             minimum distance. Read, don't write.
     """
+    if _engine(spec, on_step) == "callback":
+        from ppfc_mj.sim.callback import fly_one
+
+        result = fly_one(spec, progress=progress, on_block=on_block)
+        if result is not None:
+            return result
+        _notice("its event buffer overflowed")
     parts = make_parts(spec)
     parts.scene.reset()
     rng = np.random.default_rng(spec.scenario.seed)
@@ -204,31 +210,41 @@ class ClosedLoop:
 
     def result(self) -> RunResult:
         """The arrays of the steps run so far, with the run's status."""
-        parts, backend, tm = self.parts, self.backend, self.spec.timing
-        rows = backend.rows
-        pair_min, pair_time = backend.min_distance.copy(), backend.min_distance_time.copy()
-        drone_min, partner, drone_time = fold_watched(
-            backend.drone_min, backend.pairs, pair_min, pair_time
-        )
-        return RunResult(
-            spec=self.spec,
-            t=(np.arange(rows) * tm.every_log) * tm.dt,
-            series=backend.series(rows),
-            pairs=backend.pairs,
-            min_distance=pair_min,
-            min_distance_time=pair_time,
-            drone_min_distance=drone_min,
-            drone_min_partner=partner,
-            drone_min_time=drone_time,
-            neighbour_cutoff_m=parts.watch.cutoff,
-            steps=self.step,
-            status=self.status,
-            reason=self.reason,
-            events=list(self.events),
-            wall_time_s=self.wall,
-            thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
-            traceback=self.error,
-        )
+        return assemble(self.parts, self.backend, self.step, self.status, self.reason,
+                        list(self.events), self.wall, self.error)  # fmt: skip
+
+
+_NOTICES: set[str] = set()
+
+
+def _notice(why: str) -> None:
+    """One line on stderr (once per process and reason): the loop runs instead."""
+    if why not in _NOTICES:
+        _NOTICES.add(why)
+        print(f"ppfc-mj: the callback engine cannot run this ({why}): the loop runs it",
+              file=sys.stderr, flush=True)  # fmt: skip
+
+
+def _engine(spec: RunSpec, on_step: Callable | None) -> str:
+    """``controller.engine`` resolved: ``auto`` is the callback engine for the compiled backend
+    where it can run (no per-step probe, MuJoCo's layout verified), else the loop."""
+    ctrl = spec.scenario.controller
+    if ctrl.engine == "loop" or ctrl.backend != "numba":
+        if ctrl.engine == "callback":
+            _notice("controller.backend is numpy")
+        return "loop"
+    if on_step is not None:
+        if ctrl.engine == "callback":
+            _notice("an on_step probe needs Python at every step")
+        return "loop"
+    from ppfc_mj.sim.callback import unsupported
+
+    why = unsupported(spec)
+    if why is not None:  # auto: said only where MuJoCo's layout is not the one verified
+        if ctrl.engine == "callback" or why.startswith("MuJoCo"):
+            _notice(why)
+        return "loop"
+    return "callback"
 
 
 def _apply_faults(
