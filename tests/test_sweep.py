@@ -235,3 +235,12 @@ def test_ray_gives_the_rows_of_the_local_pool(local_sweep, tmp_path):
     rows = _rows(tmp_path / "ray")
     assert _without_wall(rows) == _without_wall(_rows(out))
     assert {r["worker"] for r in rows} != {r["worker"] for r in _rows(out)}
+
+
+def test_threads_give_the_rows_of_the_local_pool(local_sweep, tmp_path):
+    """The callback engine's worlds in threads of this process: the pool's rows, run for run."""
+    path, out, _ = local_sweep
+    run_sweep(path, tmp_path / "threads", executor="threads", workers=2, plots=False)
+    rows = _rows(tmp_path / "threads")
+    assert _without_wall(rows) == _without_wall(_rows(out))
+    assert {r["worker"] for r in rows} == {f"{socket.gethostname()}:{os.getpid()}"}

@@ -38,9 +38,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/sweep-NAME)")  # fmt: skip
     p.add_argument(
-        "--executor", choices=["local", "ray", "serial"], default="local",
+        "--executor", choices=["local", "ray", "serial", "threads"], default="local",
         help="local: a process pool on this machine (default); ray: Ray tasks (a local Ray, or "
-        "--address); serial: every run in this process, one after the other",
+        "--address); serial: every run in this process, one after the other; threads: the "
+        "compiled runs as worlds in C threads of this process (the callback engine), the rest "
+        "in the local pool",
     )  # fmt: skip
     p.add_argument("--address", default=None, metavar="ADDR",
                    help="the Ray cluster to join (ray.init(address=ADDR); 'auto': the running "
@@ -73,6 +75,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     for note in sweep.notes:
         print(f"ppfc-mj sweep: {note}", file=sys.stderr)
     where = {"serial": "this process", "local": f"{args.workers or os.cpu_count()} workers",
+             "threads": f"{args.workers or os.cpu_count()} threads of this process",
              "ray": f"Ray at {args.address}" if args.address else
              f"a local Ray of {args.workers or os.cpu_count()} CPUs"}[args.executor]  # fmt: skip
     print(

@@ -38,7 +38,7 @@ from ppfc_mj.sweep.spec import Item, Plan
 
 __all__ = ["EXECUTORS", "run_serial", "run_local", "died_twice", "SweepExecutorError"]
 
-EXECUTORS = ("local", "ray", "serial")
+EXECUTORS = ("local", "ray", "serial", "threads")
 OnRows = Callable[[list[dict[str, Any]]], None]
 _MAX_BLIND_BREAKS = 3  # pool breaks that no note explains, before giving up
 _STATE: dict[str, Any] = {}  # a pool worker's plan and note file

@@ -61,7 +61,8 @@ def run_sweep(
     :class:`SweepInterrupted` (a KeyboardInterrupt) holding them.
 
     Args:
-        executor: ``local`` (process pool), ``ray`` or ``serial`` (this process).
+        executor: ``local`` (process pool), ``ray``, ``serial`` (this process, one run after
+            the other) or ``threads`` (this process, the callback engine's worlds in threads).
         workers: pool size, or the CPUs of a local Ray (default: every core).
         address: a Ray cluster's address (``ray`` only; default: a local Ray).
         on_progress: ``on_progress(done, total, verdict_counts)`` as rows come in.
@@ -119,6 +120,10 @@ def _execute(executor, sweep: Sweep, items, on_rows, workers, address) -> None:
         run_serial(plan, items, controllers, on_rows)
     elif executor == "local":
         run_local(plan, items, controllers, on_rows, workers)
+    elif executor == "threads":
+        from ppfc_mj.sweep.thread_executor import run_threads
+
+        run_threads(plan, items, controllers, on_rows, workers)
     else:
         from ppfc_mj.sweep.ray_executor import run_ray
 
