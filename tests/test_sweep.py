@@ -169,7 +169,9 @@ def test_a_killed_worker_costs_only_its_run(local_sweep, monkeypatch, tmp_path):
 def test_ctrl_c_keeps_the_finished_rows_and_resume_continues(tmp_path, capsys):
     """A real SIGINT to this process (what a terminal's Ctrl-C sends) once the first row is on
     disk, during ``ppfc-mj sweep`` on the local pool; then ``--resume`` finishes the sweep."""
-    path = _sweep_file(tmp_path, "long", samples=24, duration=6, controllers="[ppfc]",
+    # 24 s flights: about 0.25 s each on the callback engine, so the sweep runs for seconds
+    # after its first row, also on a busy machine (6 s flights ended it before the SIGINT came)
+    path = _sweep_file(tmp_path, "long", samples=24, duration=24, controllers="[ppfc]",
                        vary="vary:\n  funnel.rho0: {uniform: [2.7, 3.0]}\n")  # fmt: skip
     out = tmp_path / "out"
     running = threading.Event()
@@ -195,7 +197,7 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_continues(tmp_path, capsys):
     assert 0 < len(kept) < 24 and json.loads((out / SWEEP_JSON).read_text())["rows"] == len(kept)
     with pytest.raises(OutputError, match="already holds a sweep"):
         run_sweep(path, out, executor="serial")
-    outcome = run_sweep(path, out, executor="serial", resume=True, plots=False)
+    outcome = run_sweep(path, out, workers=2, resume=True, plots=False)
     assert outcome.skipped == len(kept) and outcome.status == "completed"
     rows = _rows(out)
     assert [r["sample"] for r in rows] == list(range(24))
