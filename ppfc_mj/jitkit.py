@@ -118,7 +118,7 @@ class CompiledStep:
         fresh = marker is None or not marker.exists()
         if fresh and not self.function.signatures:
             print(
-                f"ppfc-mj: compiling the {self.name} (once per change of the laws, about 20 s; "
+                f"ppfc-mj: compiling the {self.name} (once per change of the laws, about 30 s; "
                 "cached afterwards)",
                 file=sys.stderr,
                 flush=True,

@@ -78,7 +78,8 @@ import ppfc_mj
 out = {}
 for backend in ("numba", "numpy"):
     s = ppfc_mj.load_scenario("scenarios/paper.yaml",
-                              ["duration=0.02", f"controller.backend={backend}"])
+                              ["duration=0.02", f"controller.backend={backend}",
+                               "controller.engine=loop"])  # the kernel's cache, not the engine
     out[backend] = ppfc_mj.simulate(s, progress=False).wrench[0, :, 0].tolist()
 print(json.dumps(out))
 """
