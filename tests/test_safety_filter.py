@@ -38,7 +38,7 @@ def _osqp(g: np.ndarray, b: np.ndarray, x0: np.ndarray):
     lower = np.full(len(b), -np.inf)
     prob.setup(sp.csc_matrix(np.eye(3)), -x0, sp.csc_matrix(g), lower, b, verbose=False,
                eps_abs=1e-12, eps_rel=1e-12, max_iter=400000, polishing=True)  # fmt: skip
-    return prob.solve()
+    return prob.solve(raise_error=False)  # the infeasible instances are read from the status
 
 
 def test_qp_matches_osqp_and_its_kkt_conditions_on_random_instances():

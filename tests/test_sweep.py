@@ -184,11 +184,17 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_continues(tmp_path, capsys):
             os.kill(os.getpid(), signal.SIGINT)
 
     watcher = threading.Thread(target=interrupt, daemon=True)
-    running.set()
-    watcher.start()
-    code = main(["sweep", str(path), "--out", str(out), "--workers", "2", "--no-plots"])
-    running.clear()
-    watcher.join()
+    # Python's own Ctrl-C handler, also where this process inherited SIGINT ignored (a shell
+    # starts background jobs so: nohup ... &), which the terminal's user never has
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        running.set()
+        watcher.start()
+        code = main(["sweep", str(path), "--out", str(out), "--workers", "2", "--no-plots"])
+        running.clear()
+        watcher.join()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert code == 130
     assert "ppfc-mj sweep --resume continues it" in capsys.readouterr().err
     meta = json.loads(pq.read_table(out / "runs.parquet").schema.metadata[b"ppfc_mj.sweep"])
