@@ -31,7 +31,6 @@ first; the run stops as diverged on both, with another reason.
 from __future__ import annotations
 
 import ctypes
-import sys
 import threading
 import time
 import traceback
@@ -40,6 +39,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import IntEnum
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -63,7 +63,14 @@ from ppfc_mj.jitkit import (
 from ppfc_mj.sim import callback_layout
 from ppfc_mj.sim.callback_layout import Offsets
 from ppfc_mj.sim.compiled import CompiledBackend
-from ppfc_mj.sim.events import Code, breach_event, contact_event
+from ppfc_mj.sim.events import (
+    Code,
+    breach_event,
+    contact_event,
+    diverged_end,
+    fault_event,
+    non_finite_thrust,
+)
 from ppfc_mj.sim.kernel import IntField
 from ppfc_mj.sim.parts import make_parts
 from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble
@@ -349,10 +356,7 @@ class World:
 
     def _fault(self, fault, k: int) -> None:
         self.backend.apply_fault(fault)
-        value = fault.thrust_factor if fault.kind == "weak" else fault.value
-        dt = self.spec.timing.dt
-        self.faults.append((k, SafetyEvent("fault", k * dt, (fault.drone,), None, value,
-                                           fault.detail)))  # fmt: skip
+        self.faults.append((k, fault_event(fault, k * self.spec.timing.dt)))
 
     def _last(self, code: int, k: int) -> None:
         """What the callback does with a step's code, for the last step (run here)."""
@@ -407,28 +411,22 @@ class World:
             why, who = plant.divergence()
         else:
             t = k * dt
-            bad = ~np.isfinite(b.thrusts).all(axis=1)
-            who = tuple(int(i) for i in np.flatnonzero(bad))
-            why = f"non-finite rotor thrust commanded for drones {list(who)}"
-        events.append(SafetyEvent("diverged", t, tuple(map(int, who)), detail=why))
-        return "diverged", f"{why} at t = {t:.3f} s", k
+            why, who = non_finite_thrust(b.thrusts)
+        reason, event = diverged_end(why, who, t)
+        events.append(event)
+        return "diverged", reason, k
 
     @property
     def overflowed(self) -> bool:
         return self.record[R.STATUS] == OVERFLOW
 
 
-def fly_one(spec: RunSpec, *, progress: bool = False,
+def fly_one(spec: RunSpec, *, bar: Any = None,
             on_block: Callable[[int, int], None] | None = None) -> RunResult | None:  # fmt: skip
-    """One run on the callback engine (``None``: its event buffer overflowed; run the loop)."""
+    """One run on the callback engine (``None``: its event buffer overflowed; run the loop).
+    ``bar``: a progress bar to update per chunk (the caller's: it closes it)."""
     world = World(spec)
     n_steps = spec.timing.n_steps
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_steps, desc=spec.scenario.name, unit="step", unit_scale=True,
-                   leave=False, file=sys.stderr)  # fmt: skip
     done = [0]
 
     def on_chunk(k: int) -> None:
@@ -454,9 +452,6 @@ def fly_one(spec: RunSpec, *, progress: bool = False,
         t = k * spec.timing.dt
         result.reason = f"internal error at t = {t:.3f} s: {type(exc).__name__}: {exc}"
         return result
-    finally:
-        if bar is not None:
-            bar.close()
     if world.overflowed:
         return None
     return world.result(time.perf_counter() - wall0)

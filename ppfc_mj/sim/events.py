@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 
@@ -14,6 +15,9 @@ __all__ = [
     "contact_events",
     "contact_event",
     "obstacle_events",
+    "fault_event",
+    "non_finite_thrust",
+    "diverged_end",
     "Code",
     "AXES",
 ]
@@ -62,6 +66,25 @@ def obstacle_events(pairs: np.ndarray, seen: set[tuple[int, int]], t: float) -> 
 def contact_event(i: int, j: int, t: float) -> SafetyEvent:
     """Drones ``i < j`` touch at ``t`` for the first time."""
     return SafetyEvent("contact", t, (i, j), detail=f"drone{i} and drone{j} touch")
+
+
+def fault_event(fault: Any, t: float) -> SafetyEvent:
+    """A rotor fault (:class:`~ppfc_mj.world.faults.RotorFault`) taking effect at ``t``; its
+    value is the thrust factor (weak) or the stuck command (N)."""
+    value = fault.thrust_factor if fault.kind == "weak" else fault.value
+    return SafetyEvent("fault", t, (fault.drone,), None, value, fault.detail)
+
+
+def non_finite_thrust(thrusts: np.ndarray) -> tuple[str, tuple[int, ...]]:
+    """Why a step returned ``Code.BAD_THRUST``, and the drones whose ``(n, 4)`` rotor thrusts
+    are not finite."""
+    who = tuple(int(i) for i in np.flatnonzero(~np.isfinite(thrusts).all(axis=1)))
+    return f"non-finite rotor thrust commanded for drones {list(who)}", who
+
+
+def diverged_end(why: str, who: tuple[int, ...], t: float) -> tuple[str, SafetyEvent]:
+    """A diverged run's reason and its ``diverged`` event at ``t`` (both engines)."""
+    return f"{why} at t = {t:.3f} s", SafetyEvent("diverged", t, tuple(map(int, who)), detail=why)
 
 
 class Code(IntEnum):

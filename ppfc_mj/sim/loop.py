@@ -27,7 +27,15 @@ import numpy as np
 from mujoco import MjData
 
 from ppfc_mj.build import RunSpec
-from ppfc_mj.sim.events import Code, breach_events, contact_events, obstacle_events
+from ppfc_mj.sim.events import (
+    Code,
+    breach_events,
+    contact_events,
+    diverged_end,
+    fault_event,
+    non_finite_thrust,
+    obstacle_events,
+)
 from ppfc_mj.sim.parts import LoopParts, make_parts
 from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble
 from ppfc_mj.world.faults import RotorFault
@@ -57,7 +65,12 @@ def run(
     if _engine(spec, on_step) == "callback":
         from ppfc_mj.sim.callback import fly_one
 
-        result = fly_one(spec, progress=progress, on_block=on_block)
+        bar = _progress_bar(spec.timing.n_steps, spec.scenario.name) if progress else None
+        try:
+            result = fly_one(spec, bar=bar, on_block=on_block)
+        finally:
+            if bar is not None:
+                bar.close()
         if result is not None:
             return result
         _notice("its event buffer overflowed")
@@ -165,11 +178,10 @@ class ClosedLoop:
                             plant.read()
                             why, who = plant.divergence()
                         else:
-                            bad = ~np.isfinite(backend.thrusts).all(axis=1)
-                            who = tuple(int(i) for i in np.flatnonzero(bad))
-                            why = f"non-finite rotor thrust commanded for drones {list(who)}"
-                        status, reason = "diverged", f"{why} at t = {t:.3f} s"
-                        events.append(SafetyEvent("diverged", t, tuple(map(int, who)), detail=why))
+                            why, who = non_finite_thrust(backend.thrusts)
+                        reason, event = diverged_end(why, who, t)
+                        status = "diverged"
+                        events.append(event)
                         break
                     if code & Code.NEW_BREACH:
                         events.extend(breach_events(backend.new_breach, backend.iota, t))
@@ -259,8 +271,7 @@ def _apply_faults(
     while faults and faults[0].step == step:
         f = faults.pop(0)
         apply(f)
-        value = f.thrust_factor if f.kind == "weak" else f.value
-        events.append(SafetyEvent("fault", step * dt, (f.drone,), None, value, f.detail))
+        events.append(fault_event(f, step * dt))
     return faults[0].step if faults else -1
 
 
