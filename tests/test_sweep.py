@@ -27,7 +27,7 @@ from ppfc_mj.outputs import OutputError
 from ppfc_mj.sweep import read_sweep, run_sweep
 from ppfc_mj.sweep.aggregate import wilson
 from ppfc_mj.sweep.run import SWEEP_JSON
-from ppfc_mj.sweep.runner import KILL_HOOK, VERDICTS, WALL_COLUMNS
+from ppfc_mj.sweep.runner import KILL_HOOK, VERDICTS, WALL_COLUMNS, verdict_class
 from ppfc_mj.sweep.spec import sample_stream
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -252,3 +252,13 @@ def test_threads_give_the_rows_of_the_local_pool(local_sweep, tmp_path):
     rows = _rows(tmp_path / "threads")
     assert _without_wall(rows) == _without_wall(_rows(out))
     assert {r["worker"] for r in rows} == {f"{socket.gethostname()}:{os.getpid()}"}
+
+
+def test_an_obstacle_clearance_below_its_limit_is_unsafe():
+    """The distance criteria of ``safe`` (drone pairs and obstacles alike) make ``unsafe``."""
+    scenario = load_scenario(ROOT / "scenarios" / "obstacle_pass.yaml",
+                             ["duration=0.3", "safety.obstacle_clearance=20"])  # fmt: skip
+    summary = simulate(scenario).summary
+    assert summary["obstacle_clearance_min_m"] < 20 and summary["safe"] is False
+    assert not summary["collisions"] and not summary["funnel_breaches"]
+    assert verdict_class(summary) == "unsafe"

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["verdict_words", "why_unsafe"]
+__all__ = ["verdict_words", "why_unsafe", "separation_lost"]
 
 
 def verdict_words(summary: Mapping[str, Any], expect: Mapping[str, Any]) -> tuple[str, str]:
@@ -31,6 +31,18 @@ def verdict_words(summary: Mapping[str, Any], expect: Mapping[str, Any]) -> tupl
         return f"{word}, as expected", because
     wanted = "safe" if expected_safe else "unsafe (expect.safe: false)"
     return f"{word}, but the scenario expects it to be {wanted}", because
+
+
+def separation_lost(summary: Mapping[str, Any]) -> bool:
+    """A contact (drones or an obstacle), the minimum distance at or below the safety distance,
+    or an obstacle clearance at or below its limit: the distance criteria of ``safe``."""
+    d, limit = summary["min_distance_m"], summary["safety_distance_m"]
+    clear = summary.get("obstacle_clearance_min_m")
+    return bool(
+        summary["collisions"] or summary.get("obstacle_contacts")
+        or (d is not None and d <= limit)
+        or (clear is not None and clear <= summary["obstacle_clearance_limit_m"])
+    )  # fmt: skip
 
 
 def why_unsafe(summary: Mapping[str, Any]) -> list[str]:

@@ -12,7 +12,9 @@ The verdict class of a row (:func:`verdict_class`), first match wins:
 - ``timeout``: the run took longer than the sweep's ``timeout`` (wall clock, checked about every
   1 % of the run);
 - ``diverged``: the simulation diverged;
-- ``unsafe``: a drone-drone contact, or the minimum distance at or below the safety distance;
+- ``unsafe``: a contact (drone-drone or drone-obstacle), the minimum distance at or below the
+  safety distance, or an obstacle clearance at or below its limit
+  (:func:`ppfc_mj.analysis.verdict.separation_lost`);
 - ``breach``: the distances kept, but a funnel breach (the prescribed performance was lost);
 - ``safe``: completed, and none of the above.
 
@@ -32,6 +34,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
+from ppfc_mj.analysis.verdict import separation_lost
 from ppfc_mj.errors import ScenarioError
 from ppfc_mj.sweep.spec import Item, Plan, scenario_of
 
@@ -123,8 +126,7 @@ def verdict_class(summary: dict[str, Any]) -> str:
     status = summary["status"]
     if status in ("error", "diverged"):
         return status
-    d, limit = summary["min_distance_m"], summary["safety_distance_m"]
-    if summary["collisions"] or (d is not None and d <= limit):
+    if separation_lost(summary):
         return "unsafe"
     if summary["funnel_breaches"] or status == "stopped_on_breach":
         return "breach"
