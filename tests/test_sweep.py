@@ -26,6 +26,7 @@ from ppfc_mj.cli import main
 from ppfc_mj.outputs import OutputError
 from ppfc_mj.sweep import read_sweep, run_sweep
 from ppfc_mj.sweep.aggregate import wilson
+from ppfc_mj.sweep.ray_executor import loopback_only
 from ppfc_mj.sweep.run import SWEEP_JSON
 from ppfc_mj.sweep.runner import KILL_HOOK, VERDICTS, WALL_COLUMNS, verdict_class
 from ppfc_mj.sweep.spec import sample_stream
@@ -224,12 +225,7 @@ def test_timeout_and_invalid_samples_are_rows(tmp_path):
     assert row["verdict"] == "timeout" and "wall limit of 0.001 s" in row["message"]
 
 
-def _loopback_only() -> bool:
-    """No network interface but ``lo`` in this process's network namespace."""
-    return [name for _, name in socket.if_nameindex()] == ["lo"]
-
-
-@pytest.mark.skipif(not _loopback_only(), reason="Ray needs a loopback-only network namespace "
+@pytest.mark.skipif(not loopback_only(), reason="Ray needs a loopback-only network namespace "
                     "here (unshare -n; ip link set lo up): a local Ray binds the machine's own "
                     "address")  # fmt: skip
 def test_ray_gives_the_rows_of_the_local_pool(local_sweep, tmp_path):

@@ -62,12 +62,6 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
                    help="pool processes and Ray CPUs (default: every core)")  # fmt: skip
 
 
-def _loopback_only() -> bool:
-    import socket
-
-    return [name for _, name in socket.if_nameindex()] == ["lo"]
-
-
 def _limited(path: Path, samples: int, folder: Path) -> Path:
     """A copy of the sweep file with ``samples`` samples and its base as an absolute path."""
     from ppfc_mj.scenario.load import read_yaml
@@ -145,10 +139,11 @@ def run_sweep_benchmark(path: Path = DEFAULT_SWEEP, samples: int = 40, workers: 
                         repeat: int = 2, ray: bool | None = None) -> dict[str, Any]:  # fmt: skip
     """Measure (see the module docstring); ``ray=None``: only in a loopback-only namespace."""
     from ppfc_mj.sweep import read_sweep
+    from ppfc_mj.sweep.ray_executor import loopback_only
 
     workers = workers or os.cpu_count() or 1
     if ray is None:
-        ray = _loopback_only()
+        ray = loopback_only()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         sweep = read_sweep(_limited(path, samples, folder))

@@ -23,7 +23,7 @@ from ppfc_mj.sweep.executors import OnRows, SweepExecutorError, died_twice
 from ppfc_mj.sweep.runner import failed_row, run_chunk
 from ppfc_mj.sweep.spec import Item, Plan
 
-__all__ = ["run_ray", "import_ray", "chunk_size"]
+__all__ = ["run_ray", "import_ray", "chunk_size", "loopback_only"]
 
 
 def import_ray():
@@ -96,3 +96,11 @@ def _run(ray, plan: Plan, items: Sequence[Item], controllers: Sequence[str],
         for ref in refs:
             ray.cancel(ref, force=True)
         raise
+
+
+def loopback_only() -> bool:
+    """No network interface but ``lo`` in this process's network namespace: where a local Ray
+    on these machines keeps all its traffic on 127.0.0.1 (docs/sweeps.md)."""
+    import socket
+
+    return [name for _, name in socket.if_nameindex()] == ["lo"]
