@@ -8,6 +8,10 @@ Definitions (also in ``docs/scenarios.md``):
   position law asks for, before the command filter (it adds the filter's lag).
 * ``*_steady``: the same from ``metrics.steady_after`` seconds on (the start-up transient
   dominates whole-run averages).
+* ``rms_position_steady_m``: root mean square over drones and logged samples of the position
+  error *norm* ``|X - X_d|`` in the steady window: the number "steady error" means in comparisons
+  and tuning objectives. ``peak_position_error_transient_m``: the largest error norm of any drone
+  before the steady window (the transient's peak), so that the two are never mixed.
 * ``mean_thrust_n``: mean over drones and samples of the collective thrust actually produced
   (sum of the four rotor forces), leaving out the ``t = 0`` row: no rotor has acted yet then
   (ideal rotors report 0 N).
@@ -120,6 +124,10 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "mse_attitude_rad2": _f(np.nanmean(att_err**2)),
         "mse_position_steady_m2": _f(np.nanmean(pos_err[steady] ** 2)) if steady.any() else None,
         "mse_attitude_steady_rad2": _f(np.nanmean(att_err[steady] ** 2)) if steady.any() else None,
+        "rms_position_steady_m": _f(np.sqrt(np.nanmean(np.sum(pos_err[steady] ** 2, axis=2))))
+        if steady.any()
+        else None,
+        "peak_position_error_transient_m": _f(err_norm[~steady].max()) if (~steady).any() else None,
         **_command_mse(result, steady),
         "final_position_error_m": _f(err_norm[steady].max()) if steady.any() else None,
         "mean_thrust_n": _f(np.nanmean(thrust)) if thrust.size else None,
