@@ -16,8 +16,8 @@ from typing import Any
 
 from ppfc_mj.analysis.certificate import certify
 from ppfc_mj.analysis.metrics import summarize
-from ppfc_mj.build import RunSpec, build
 from ppfc_mj.errors import ScenarioError
+from ppfc_mj.runspec import RunSpec, build
 from ppfc_mj.scenario import Scenario, read_scenario
 from ppfc_mj.scenario import parse_scenario as _parse
 from ppfc_mj.sim.result import RunResult
@@ -26,7 +26,7 @@ __all__ = ["load_scenario", "parse_scenario", "build_checked", "simulate"]
 
 
 def build_checked(scenario: Scenario) -> RunSpec:
-    """:func:`~ppfc_mj.build.build` plus ``safety.require_certificate``.
+    """:func:`~ppfc_mj.runspec.build` plus ``safety.require_certificate``.
 
     Raises:
         ScenarioError: a cross-field problem, or a required certificate that fails.
@@ -72,7 +72,7 @@ def simulate(
 
     Args:
         scenario: a validated scenario (see :func:`load_scenario`) or its built
-            :class:`~ppfc_mj.build.RunSpec`.
+            :class:`~ppfc_mj.runspec.RunSpec`.
         progress: show a progress bar on stderr; ``None`` = only when stderr is a terminal.
         on_block: called as ``on_block(steps_done, steps_total)`` about every 1 % of the run.
     """

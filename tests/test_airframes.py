@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ppfc_mj import ScenarioError, load_scenario, simulate
-from ppfc_mj.build import build
+from ppfc_mj.runspec import build
 from ppfc_mj.scenario.load import effective_yaml
 from ppfc_mj.world.platform import CRAZYFLIE2_PLATFORM, PRESETS, REALISTIC_PLATFORM
 

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 from ppfc_mj import load_scenario, parse_scenario, simulate
-from ppfc_mj.build import build
 from ppfc_mj.control.gain_rule import ppf_poles
 from ppfc_mj.control.laws.sliding import layer_residual, reaching_time_bound
+from ppfc_mj.runspec import build
 from ppfc_mj.sim.parts import make_parts
 
 ROOT = Path(__file__).resolve().parents[1]

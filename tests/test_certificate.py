@@ -9,7 +9,7 @@ import pytest
 
 from ppfc_mj import parse_scenario
 from ppfc_mj.analysis.certificate import certify
-from ppfc_mj.build import build
+from ppfc_mj.runspec import build
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 
 from ppfc_mj import ScenarioError, load_scenario, simulate
-from ppfc_mj.build import build
 from ppfc_mj.control.laws.coupling import FormationCoupling
 from ppfc_mj.control.topology import Topology
+from ppfc_mj.runspec import build
 from ppfc_mj.sim.parts import Inputs
 from ppfc_mj.world.comm import Channel, ChannelSpec
 from ppfc_mj.world.effects import Truth

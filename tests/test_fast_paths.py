@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from ppfc_mj import load_scenario, parse_scenario, simulate
-from ppfc_mj.build import build
 from ppfc_mj.control.base import controller_class
 from ppfc_mj.control.laws.coupling import csr, lu_factors
 from ppfc_mj.control.safety import SAFETY_SERIES
+from ppfc_mj.runspec import build
 from ppfc_mj.sim.parts import make_scene
 from ppfc_mj.sim.result import series_shapes
 

@@ -25,8 +25,8 @@ from rerun.chunk import RrdReader
 
 from ppfc_mj import ScenarioError, load_scenario, simulate
 from ppfc_mj.analysis.verdict import why_unsafe
-from ppfc_mj.build import build
 from ppfc_mj.record.writer import write_recording
+from ppfc_mj.runspec import build
 from ppfc_mj.scenario.load import effective_yaml, parse_scenario
 from ppfc_mj.sim.parts import make_parts
 from ppfc_mj.world.faults import RotorFault

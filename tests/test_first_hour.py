@@ -148,7 +148,7 @@ def test_effective_scenario_reruns_to_the_same_summary(tmp_path: Path) -> None:
 def test_a_generated_formation_is_expanded_in_the_effective_scenario(name: str, count: int) -> None:
     """The expanded drones and topology mean the same run (ring_7 turns with its path: the
     heading survives the expansion, it is a reference key)."""
-    from ppfc_mj.build import build
+    from ppfc_mj.runspec import build
     from ppfc_mj.scenario.load import effective_yaml
 
     scenario = ppfc_mj.load_scenario(ROOT / "scenarios" / f"{name}.yaml")

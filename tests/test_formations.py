@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from ppfc_mj import load_scenario, parse_scenario
-from ppfc_mj.build import build
 from ppfc_mj.control.topology import Topology
 from ppfc_mj.errors import ScenarioError
 from ppfc_mj.reference import Reference, heading
 from ppfc_mj.reference.paths import Helix
 from ppfc_mj.reference.yaw import ConstantYaw, SineYaw
+from ppfc_mj.runspec import build
 from ppfc_mj.scenario import formations
 from ppfc_mj.sim.loop import run
 

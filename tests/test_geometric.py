@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from ppfc_mj import load_scenario, simulate
-from ppfc_mj.build import build
 from ppfc_mj.control.base import controller_class
 from ppfc_mj.control.laws.geometric import attitude_errors, command_frame, desired_frame
 from ppfc_mj.rotation import euler_zyx_to_matrix, quat_wxyz_to_matrix
+from ppfc_mj.runspec import build
 from ppfc_mj.scenario.schema import ControllerConfig
 
 ROOT = Path(__file__).resolve().parents[1]

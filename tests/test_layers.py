@@ -5,7 +5,7 @@ Every ``import`` of every module counts, also those inside functions. Layers, lo
     base       errors, _resources, registry, lawkit, rotation, jitkit
     parts      reference | control | world      (independent of one another)
     scenario   schema, loading, formations
-    build      scenario -> RunSpec
+    runspec    scenario -> RunSpec
     sim        loop, backends, kernel, events, result
     analysis   metrics, certificate
     record     the Rerun recording
@@ -39,7 +39,7 @@ LAYERS: list[tuple[str, ...]] = [
     ),
     ("ppfc_mj.reference", "ppfc_mj.control", "ppfc_mj.world"),
     ("ppfc_mj.scenario",),
-    ("ppfc_mj.build",),
+    ("ppfc_mj.runspec",),
     ("ppfc_mj.sim",),
     ("ppfc_mj.analysis",),
     ("ppfc_mj.record",),

@@ -15,8 +15,8 @@ import pytest
 
 from ppfc_mj import parse_scenario
 from ppfc_mj.analysis.metrics import summarize
-from ppfc_mj.build import build
 from ppfc_mj.control.ppfc import PPFController
+from ppfc_mj.runspec import build
 from ppfc_mj.sim.result import RunResult, SafetyEvent, series_shapes
 
 T = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])  # six logged samples, 1 s apart

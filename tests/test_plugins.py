@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from ppfc_mj import load_scenario
-from ppfc_mj.build import build
 from ppfc_mj.control import base as control_base
 from ppfc_mj.control.base import Controller, ControllerContext, Desired, Measurement
 from ppfc_mj.reference import Reference, path_kinds, yaw_kinds
 from ppfc_mj.reference.yaw import ConstantYaw
+from ppfc_mj.runspec import build
 from ppfc_mj.scenario.schema import BUILTIN_CONTROLLERS, PATH_CONFIGS, YAW_CONFIGS
 from ppfc_mj.sim.loop import run
 from ppfc_mj.world.effects import TruthEffect, effect_kinds

@@ -195,7 +195,7 @@ def test_the_defaults_follow_their_rules_and_explicit_keys_win():
     the u_z floor, 0.9 g; realistic: also 4 thrust_max / m - g), tau = 2 zeta / omega_n + tau_m,
     D_s = safety.distance + 2 A tau^2 (A = 2 alpha), obstacle_distance with A = alpha,
     gamma = 1 / (12 A^2 tau^3)."""
-    from ppfc_mj.build import build
+    from ppfc_mj.runspec import build
 
     g = 9.8
     for name, alpha, tau in (("paper_filtered", 0.45 * g, 0.04), ("obstacle_pass", 0.45 * g, 0.07)):
@@ -238,7 +238,7 @@ def test_the_defaults_follow_their_rules_and_explicit_keys_win():
 )  # fmt: skip
 def test_bad_safety_keys_name_file_key_and_reason(override, key, reason):
     with pytest.raises(ScenarioError) as info:
-        from ppfc_mj.build import build
+        from ppfc_mj.runspec import build
 
         build(load_scenario(SCENARIOS / "obstacle_pass.yaml", [override]))
     message = str(info.value)

@@ -122,7 +122,7 @@ def test_params_reach_the_class_and_its_errors_name_the_key(monkeypatch):
 
 
 def _spec_params(override: str):
-    from ppfc_mj.build import build
+    from ppfc_mj.runspec import build
 
     return build(_load(KIND, override)).controller_params
 

@@ -25,8 +25,8 @@ from scipy.linalg import solve_continuous_lyapunov
 from scipy.signal import welch
 
 from ppfc_mj import load_scenario, simulate
-from ppfc_mj.build import build
 from ppfc_mj.errors import ScenarioError
+from ppfc_mj.runspec import build
 from ppfc_mj.world import dryden
 from ppfc_mj.world.effects import RunFacts, Truth, build_effects
 from ppfc_mj.world.effects.wind import WIND_STREAM, Wind

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ppfc_mj.build import RunSpec
+from ppfc_mj.runspec import RunSpec
 
 __all__ = ["BoundReport", "Certificate", "certify", "model_mismatch"]
 

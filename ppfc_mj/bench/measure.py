@@ -58,7 +58,7 @@ def bare_step_us(scenario, steps: int) -> float:
     import mujoco
     import numpy as np
 
-    from ppfc_mj.build import build
+    from ppfc_mj.runspec import build
     from ppfc_mj.sim.parts import make_scene
 
     scene = make_scene(build(scenario))

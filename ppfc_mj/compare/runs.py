@@ -15,8 +15,8 @@ from ppfc_mj.errors import PpfcError
 from ppfc_mj.outputs import COMPARE_FILES
 
 if TYPE_CHECKING:  # the heavy modules load when a comparison runs, not with the CLI's parser
-    from ppfc_mj.build import RunSpec
     from ppfc_mj.record.compare import ControllerTrace
+    from ppfc_mj.runspec import RunSpec
     from ppfc_mj.scenario import Scenario
     from ppfc_mj.sim.result import RunResult
 

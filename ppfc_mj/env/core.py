@@ -28,13 +28,13 @@ import numpy as np
 
 from ppfc_mj.analysis.metrics import summarize
 from ppfc_mj.api import build_checked
-from ppfc_mj.build import RunSpec
 from ppfc_mj.control.base import Controller, Desired, Measurement
 from ppfc_mj.env.actions import ActionLaw, InnerLoop, action_law
 from ppfc_mj.env.observe import Observer
 from ppfc_mj.env.reward import FormationReward, RewardFn
 from ppfc_mj.errors import PpfcError
 from ppfc_mj.outputs import prepare_out_dir, write_json_atomic
+from ppfc_mj.runspec import RunSpec
 from ppfc_mj.scenario import Scenario, read_scenario
 from ppfc_mj.sim.loop import ClosedLoop
 from ppfc_mj.sim.numpy_step import NumpyStep

@@ -19,7 +19,7 @@ acceleration, to the bit. ``theta_ddot`` is a central difference (error ``DELTA^
 theta's fourth derivative over 6), so any path kind works without a jerk.
 
 Where the horizontal speed is below :data:`MIN_SPEED` the heading is undefined: those rows hold
-the fixed heading ``(1, 0, 0, 0)``, and :func:`ppfc_mj.build.build` refuses
+the fixed heading ``(1, 0, 0, 0)``, and :func:`ppfc_mj.runspec.build` refuses
 ``formation_heading: path`` on a run whose reference is that slow at any physics step (a hover,
 a waypoint path at rest).
 """

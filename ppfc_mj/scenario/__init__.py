@@ -1,5 +1,5 @@
 """Scenarios as data: the schema, reading YAML files with ``--set`` overrides, and formation
-generation. Pure data (pydantic, PyYAML); the built parts come from :mod:`ppfc_mj.build`.
+generation. Pure data (pydantic, PyYAML); the built parts come from :mod:`ppfc_mj.runspec`.
 """
 
 from ppfc_mj.scenario.load import (

@@ -198,7 +198,7 @@ def parse_scenario(
     """Validate a mapping (e.g. from YAML) against the schema into a :class:`Scenario`.
 
     Schema only: :func:`ppfc_mj.parse_scenario` adds the cross-field checks of
-    :mod:`ppfc_mj.build`.
+    :mod:`ppfc_mj.runspec`.
 
     Raises:
         ScenarioError: naming the file, the key path and the reason.

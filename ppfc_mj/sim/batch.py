@@ -20,8 +20,8 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 
-from ppfc_mj.build import RunSpec
 from ppfc_mj.control.base import controller_class, has_compiled_step
+from ppfc_mj.runspec import RunSpec
 from ppfc_mj.sim import callback
 from ppfc_mj.sim.result import RunResult
 

@@ -1,6 +1,6 @@
 """What a run will cost, known before it starts: peak memory, result size, rough time.
 
-:func:`estimate` reads only the :class:`~ppfc_mj.build.RunSpec` (nothing is allocated); the CLI
+:func:`estimate` reads only the :class:`~ppfc_mj.runspec.RunSpec` (nothing is allocated); the CLI
 prints it (``validate``, ``run``) and refuses a run whose estimated peak memory exceeds the
 memory the machine has available, or ``--max-memory`` (:func:`check_fits`), naming what would
 make it fit.
@@ -26,9 +26,9 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from ppfc_mj.build import RunSpec
 from ppfc_mj.control.base import controller_class
 from ppfc_mj.errors import PpfcError
+from ppfc_mj.runspec import RunSpec
 from ppfc_mj.sim.result import series_shapes
 
 __all__ = ["Estimate", "estimate", "available_memory", "parse_size", "check_fits", "BudgetError"]

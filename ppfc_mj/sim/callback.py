@@ -45,7 +45,6 @@ import mujoco
 import numpy as np
 from numba import carray, cfunc, njit, types
 
-from ppfc_mj.build import RunSpec
 from ppfc_mj.jitkit import (
     CompiledStep,
     address_of,
@@ -60,6 +59,7 @@ from ppfc_mj.jitkit import (
     iv2,
     void_pointer,
 )
+from ppfc_mj.runspec import RunSpec
 from ppfc_mj.sim import callback_layout
 from ppfc_mj.sim.callback_layout import Offsets
 from ppfc_mj.sim.compiled import CompiledBackend

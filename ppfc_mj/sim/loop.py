@@ -1,6 +1,6 @@
 """The closed loop: one skeleton for both backends, from a built run to its result arrays.
 
-:func:`run` makes the parts of a :class:`~ppfc_mj.build.RunSpec`, picks the backend
+:func:`run` makes the parts of a :class:`~ppfc_mj.runspec.RunSpec`, picks the backend
 (``controller.backend``: ``numba`` the compiled kernel, ``numpy`` the readable reference) and
 steps it: each physics step the backend does everything around ``mj_step`` and returns
 :class:`~ppfc_mj.sim.events.Code` bits; this loop turns them into events, stops where the
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from mujoco import MjData
 
-from ppfc_mj.build import RunSpec
+from ppfc_mj.runspec import RunSpec
 from ppfc_mj.sim.events import (
     Code,
     breach_events,

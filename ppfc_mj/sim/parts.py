@@ -1,4 +1,4 @@
-"""The parts of a closed loop, made from a :class:`~ppfc_mj.build.RunSpec`, and its inputs.
+"""The parts of a closed loop, made from a :class:`~ppfc_mj.runspec.RunSpec`, and its inputs.
 
 :func:`make_parts` composes the scene, the plant with its truth effects, the mixer (from the
 compiled model's rotor geometry and limits) and the controller. :class:`Inputs` holds what
@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppfc_mj.build import RunSpec
 from ppfc_mj.control.base import Controller, controller_class
 from ppfc_mj.control.mixer import Mixer
 from ppfc_mj.reference import COLUMNS
 from ppfc_mj.reference.heading import formation_slot
+from ppfc_mj.runspec import RunSpec
 from ppfc_mj.sim.neighbours import Watch, watch_for
 from ppfc_mj.world.comm import COMM_STREAM
 from ppfc_mj.world.effects import Truth

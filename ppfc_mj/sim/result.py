@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from ppfc_mj.build import RunSpec
+    from ppfc_mj.runspec import RunSpec
     from ppfc_mj.scenario import Scenario
 
 __all__ = ["SafetyEvent", "RunResult", "PLANT_SERIES", "WORLD_SERIES", "series_shapes", "assemble"]

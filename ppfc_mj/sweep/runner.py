@@ -39,7 +39,7 @@ from ppfc_mj.errors import ScenarioError
 from ppfc_mj.sweep.spec import Item, Plan, scenario_of
 
 if TYPE_CHECKING:
-    from ppfc_mj.build import RunSpec
+    from ppfc_mj.runspec import RunSpec
     from ppfc_mj.sim.result import RunResult
 
 __all__ = [

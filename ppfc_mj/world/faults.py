@@ -31,7 +31,7 @@ __all__ = ["RotorFault"]
 
 @dataclass(frozen=True)
 class RotorFault:
-    """One fault of a run (built from ``faults[i]`` by :func:`ppfc_mj.build.build`).
+    """One fault of a run (built from ``faults[i]`` by :func:`ppfc_mj.runspec.build`).
 
     Attributes:
         drone, rotor: which rotor (rotor 0..3 in the mixer's order).

@@ -2,7 +2,7 @@
 
 ``docs/scenarios.md`` documents every key with unit and meaning. Unknown keys, NaN, booleans for
 numbers and out-of-range values are rejected here; cross-field checks that need the built pieces
-(topology reachability, ``|E(0)| < rho0``, ...) are made by :mod:`ppfc_mj.build`.
+(topology reachability, ``|E(0)| < rho0``, ...) are made by :mod:`ppfc_mj.runspec`.
 
 One module per part of a scenario: :mod:`.world` (physics, platforms, truth, sensors),
 :mod:`.reference`, :mod:`.controller`, :mod:`.comm` (the channel between the drones); this one
@@ -195,7 +195,7 @@ class Bound(Strict):
 
 
 class Scenario(Strict):
-    """A validated scenario (schema only; :func:`ppfc_mj.build.build` makes its parts and runs
+    """A validated scenario (schema only; :func:`ppfc_mj.runspec.build` makes its parts and runs
     the cross-field checks)."""
 
     name: Annotated[str, Field(min_length=1)]

@@ -3,7 +3,7 @@
 With the block the formation is flown distributed (``controller.coupling: distributed``): each
 drone forms its own formation error from the messages it holds of its neighbours
 (:mod:`ppfc_mj.world.comm`). Cross-field checks (a delay that is a whole number of control
-periods, a rate that divides the control rate) are made by :mod:`ppfc_mj.build`.
+periods, a rate that divides the control rate) are made by :mod:`ppfc_mj.runspec`.
 """
 
 from __future__ import annotations

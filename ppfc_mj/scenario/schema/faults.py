@@ -3,7 +3,7 @@
 Each entry names a drone, one of its rotors (0..3, the mixer's order) and a time; ``kind: weak``
 (the default) scales what the rotor gives by ``thrust_factor``, ``kind: stuck`` holds the rotor's
 command at ``value`` whatever the controller asks. The physics: :mod:`ppfc_mj.world.faults`.
-Indices and times are checked against the run in :func:`ppfc_mj.build.build`.
+Indices and times are checked against the run in :func:`ppfc_mj.runspec.build`.
 """
 
 from __future__ import annotations

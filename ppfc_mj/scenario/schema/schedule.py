@@ -1,7 +1,7 @@
 """Schema of ``formation_schedule``: offset changes and drones that leave, each at a time.
 
 The motion each entry gives the desired states: :mod:`ppfc_mj.reference.schedule`; indices,
-counts and overlaps are checked against the run in :func:`ppfc_mj.build.build`.
+counts and overlaps are checked against the run in :func:`ppfc_mj.runspec.build`.
 """
 
 from __future__ import annotations

@@ -19,17 +19,6 @@ from typing import Any
 import numpy as np
 
 from ppfc_mj import reference
-from ppfc_mj.build.checks import (
-    check_communication,
-    check_expectations,
-    check_heading,
-    check_initial_spacing,
-    check_rates,
-    check_reference,
-    initial_formation_error,
-)
-from ppfc_mj.build.safety import obstacles_of, safety_params
-from ppfc_mj.build.schedule import schedule_of
 from ppfc_mj.control.base import (
     REQUIRED_TELEMETRY,
     Controller,
@@ -42,6 +31,17 @@ from ppfc_mj.control.laws.funnel import Funnel
 from ppfc_mj.control.topology import Topology, TopologyError
 from ppfc_mj.errors import PlatformError, ScenarioError
 from ppfc_mj.reference.schedule import FormationSchedule
+from ppfc_mj.runspec.checks import (
+    check_communication,
+    check_expectations,
+    check_heading,
+    check_initial_spacing,
+    check_rates,
+    check_reference,
+    initial_formation_error,
+)
+from ppfc_mj.runspec.safety import obstacles_of, safety_params
+from ppfc_mj.runspec.schedule import schedule_of
 from ppfc_mj.scenario import Scenario
 from ppfc_mj.scenario.schema.wind import MAX_ALTITUDE_M
 from ppfc_mj.world.comm import ChannelSpec
