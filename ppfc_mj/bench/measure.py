@@ -4,7 +4,6 @@ paper.yaml end to end and the kernel's compile time (see :mod:`ppfc_mj.bench`)."
 from __future__ import annotations
 
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -235,19 +234,7 @@ def run_benchmark(
         if backend == "numba":
             report["kernel_compile"] = _kernel_compile_s(paper, overrides)
     report["targets"] = _targets(report)
-    report["machine"] = {
-        "cpus": os.cpu_count(),
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "mujoco": _version("mujoco"),
-        "numba": _version("numba"),
-        "numpy": _version("numpy"),
-    }
+    from ppfc_mj.provenance import machine
+
+    report["machine"] = machine()
     return report
-
-
-def _version(module: str) -> str:
-    try:
-        return __import__(module).__version__
-    except ImportError:
-        return "missing"

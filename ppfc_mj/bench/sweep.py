@@ -171,7 +171,9 @@ def run_sweep_benchmark(path: Path = DEFAULT_SWEEP, samples: int = 40, workers: 
         report["ray_vs_local_steady"] = round(
             report["ray"]["steady_runs_per_s"] / local["steady_runs_per_s"], 3)  # fmt: skip
     report["targets"] = _targets(report)
-    report["machine"] = {"cpus": os.cpu_count(), "load_1min": round(os.getloadavg()[0], 2)}
+    from ppfc_mj.provenance import machine
+
+    report["machine"] = machine()
     return report
 
 

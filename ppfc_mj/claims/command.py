@@ -65,11 +65,12 @@ def _command_line(args: argparse.Namespace) -> str:
 def claims_report(runs: ClaimRuns, command: str = "ppfc-mj claims") -> dict[str, Any]:
     """``claims.json``: what ran and every row."""
     from ppfc_mj.claims.rows import CLAIM_IDS, claim_rows
-    from ppfc_mj.provenance import VERSION, versions
+    from ppfc_mj.provenance import VERSION, machine, versions
 
     rows = claim_rows(runs)
     return {
         "command": command, "ppfc_mj_version": VERSION, "versions": versions(),
+        "machine": machine(),
         "shortened": runs.shortened, "duration_s": runs.duration_s, "quick": runs.quick,
         "claims": list(CLAIM_IDS), "rows": rows, "wall_s": runs.wall_s,
         "runs": {
