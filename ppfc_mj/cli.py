@@ -24,12 +24,26 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from ppfc_mj.arguments import (
+    EXIT_BAD_INPUT,
+    EXIT_DIVERGED,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_UNSAFE,
+    add_flight,
+    add_force,
+    add_out,
+    add_quiet,
+    add_set,
+    exit_code_epilog,
+    refuse_existing,
+)
 from ppfc_mj.errors import PpfcError, ScenarioError
 
 __all__ = ["main"]
 
-EXIT_SAFE, EXIT_UNSAFE, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL = 0, 1, 2, 3, 4
-EXIT_INTERRUPTED = 130
+EXIT_SAFE = EXIT_OK
 ERROR_FILE = "error.txt"
 SCENARIO_FILE = "scenario.yaml"  # the effective scenario of a run, beside its summary
 
@@ -46,8 +60,9 @@ def _parser() -> argparse.ArgumentParser:
         prog="ppfc-mj",
         description="MuJoCo testbed for safe quadrotor formation flight under "
         "prescribed-performance control (PPF + disturbance observer + RBF networks).",
-        epilog="Scenario keys are documented in docs/scenarios.md. "
-        "Example: ppfc-mj run scenarios/paper.yaml --out runs/paper",
+        epilog=exit_code_epilog() + "\n\nScenario keys: docs/scenarios.md; the command grammar: "
+        "docs/cli.md.\nExample: ppfc-mj run scenarios/paper.yaml --out runs/paper",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
         "--version", action=_Version, nargs=0,
@@ -66,22 +81,11 @@ def _parser() -> argparse.ArgumentParser:
         "DIR/error.txt), 130 interrupted (partial results are written).",
     )
     run.add_argument("scenario", type=Path, help="scenario YAML file")
-    run.add_argument(
-        "--out", type=Path, default=None, help="output folder (default: runs/NAME-TIME)"
-    )
-    run.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    run.add_argument("--duration", type=float, default=None, help="override the duration (s)")
-    run.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key, e.g. --set funnel.rho0=3.0 (repeatable; value is YAML)",
-    )
+    add_out(run, "output folder (default: runs/NAME-TIME)")
+    add_flight(run)
     run.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
-    run.add_argument("--force", action="store_true", help="overwrite an earlier run in --out")
-    run.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    add_force(run, "an earlier run in --out")
+    add_quiet(run, "progress bar, no table")
     run.add_argument(
         "--max-memory", type=_size, default=None, metavar="SIZE",
         help="refuse runs estimated to need more, e.g. 3G (default: the memory available)",
@@ -98,10 +102,8 @@ def _parser() -> argparse.ArgumentParser:
         "scenarios", type=Path, nargs="+",
         help="scenario YAML files, or folders (every *.yaml / *.yml under them)",
     )  # fmt: skip
-    val.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-        help="override a scenario key in every file (repeatable)",
-    )  # fmt: skip
+    add_flight(val, "every file's run")
+    add_quiet(val, "certificate and estimate lines (only the files that fail)")
     val.add_argument(
         "--max-memory", type=_size, default=None, metavar="SIZE",
         help="refuse runs estimated to need more, e.g. 3G (default: the memory available)",
@@ -117,9 +119,11 @@ def _parser() -> argparse.ArgumentParser:
         "(open it with `python -m mujoco.viewer --mjcf FILE`); its keyframe `initial` holds "
         "the scenario's initial state. Never overwrites an existing file unless --force.",
     )
-    exp.add_argument("scenario", type=Path)
-    exp.add_argument("-o", "--output", type=Path, required=True, help="MJCF file to write")
-    exp.add_argument("--force", action="store_true", help="overwrite an existing file")
+    exp.add_argument("scenario", type=Path, help="scenario YAML file")
+    add_out(exp, "MJCF file to write", required=True, aliases=["--output"], metavar="FILE")
+    add_set(exp)
+    add_force(exp, "an existing file")
+    add_quiet(exp, "'wrote FILE' line")
 
     snap = sub.add_parser(
         "snapshot",
@@ -129,11 +133,11 @@ def _parser() -> argparse.ArgumentParser:
         "package (apt-get install chromium); takes about 30-60 s (minutes for 64 drones).",
     )
     snap.add_argument("run_dir", type=Path, help="a run's output folder (or its .rrd file)")
-    snap.add_argument(
-        "-o", "--output", type=Path, default=None, help="PNG (default DIR/snapshot.png)"
-    )
-    snap.add_argument("--width", type=int, default=1600)
-    snap.add_argument("--height", type=int, default=1000)
+    add_out(snap, "PNG to write (default: DIR/snapshot.png)", aliases=["--output"], metavar="FILE")
+    add_force(snap, "an existing PNG")
+    add_quiet(snap, "'wrote FILE' line")
+    snap.add_argument("--width", type=int, default=1600, help="image width, pixels (default 1600)")
+    snap.add_argument("--height", type=int, default=1000, help="image height, px (default 1000)")
     snap.add_argument(
         "--wait",
         type=float,
@@ -391,11 +395,13 @@ def _validate(args: argparse.Namespace) -> int:
             failed += 1
     for path in paths:
         try:
-            spec = _load(path, args.overrides)
+            spec = _load(path, args.overrides, args.seed, args.duration)
             est = _check_budget(spec, not args.no_record, args.max_memory)
         except (ScenarioError, BudgetError) as exc:
             print(f"ppfc-mj: error: {exc}", file=sys.stderr)
             failed += 1
+            continue
+        if args.quiet:
             continue
         scenario = spec.scenario
         cert = certify(spec)
@@ -418,17 +424,15 @@ def _validate(args: argparse.Namespace) -> int:
 def _export(args: argparse.Namespace) -> int:
     from ppfc_mj.sim.parts import make_scene
 
-    if args.output.exists() and not args.force:
-        raise PpfcError(f"{args.output}: already exists; choose another -o or pass --force")
-    if args.output.is_dir():
-        raise PpfcError(f"{args.output}: is a directory, not an MJCF file name")
-    spec = _load(args.scenario)
+    refuse_existing(args.out, args.force)
+    spec = _load(args.scenario, args.overrides)
     s, scene = spec.scenario, make_scene(spec)
     try:
-        scene.export(args.output)
+        scene.export(args.out)
     except OSError as exc:
-        raise PpfcError(f"{args.output}: cannot write: {exc.strerror}") from None
-    print(f"wrote {args.output} ({s.n_drones} drones, {scene.model.nu} actuators)")
+        raise PpfcError(f"{args.out}: cannot write: {exc.strerror}") from None
+    if not args.quiet:
+        print(f"wrote {args.out} ({s.n_drones} drones, {scene.model.nu} actuators)")
     return EXIT_SAFE
 
 
@@ -436,9 +440,11 @@ def _snapshot(args: argparse.Namespace) -> int:
     from ppfc_mj.snapshot import snapshot
 
     base = args.run_dir if args.run_dir.is_dir() else args.run_dir.parent
-    png = args.output or base / "snapshot.png"
+    png = args.out or base / "snapshot.png"
+    refuse_existing(png, args.force)
     snapshot(args.run_dir, png, width=args.width, height=args.height, wait_s=args.wait)
-    print(f"wrote {png}")
+    if not args.quiet:
+        print(f"wrote {png}")
     return EXIT_SAFE
 
 

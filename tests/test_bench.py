@@ -1,5 +1,5 @@
 """``ppfc-mj bench``: rows printed once, targets that say what they measure, an honest exit status
-(0 = measured; 1 only with ``--check`` and a missed target), no file unless ``--json``.
+(0 = measured; 1 only with ``--check`` and a missed target), no file unless ``-o/--out``.
 
 The measurements are replaced by fixed numbers except in one short real run.
 """
@@ -94,11 +94,11 @@ def test_quick_leaves_the_recording_target_unmeasured(fake, capsys):
     assert "MISSED" not in out
 
 
-def test_nothing_is_written_unless_json_is_given(fake, capsys, tmp_path):
+def test_nothing_is_written_unless_out_is_given(fake, capsys, tmp_path):
     bench_main(capsys, "--routes", "wrench", "--quick")
     assert list(tmp_path.iterdir()) == []
     target = tmp_path / "sub" / "speed.json"
-    bench_main(capsys, "--routes", "wrench", "--json", str(target))
+    bench_main(capsys, "--routes", "wrench", "-o", str(target))
     report = json.loads(target.read_text())
     t = report["targets"]["recording_overhead_paper"]
     assert (t["value"], t["target"], t["met"]) == (0.48, 0.2, False)
@@ -115,8 +115,8 @@ def test_help_says_what_is_measured_and_the_exit_status():
         timeout=60,
     )
     assert proc.returncode == 0, proc.stderr
-    for words in ("--check", "--json FILE", "nothing is written", "Exit status: 0",
-                  "not a gate", "paper.yaml (40 s)", "--quick"):  # fmt: skip
+    for words in ("--check", "-o FILE, --out FILE, --json FILE", "nothing is written",
+                  "Exit status: 0", "not a gate", "paper.yaml (40 s)", "--quick"):  # fmt: skip
         assert words in proc.stdout, words
 
 
@@ -127,7 +127,7 @@ def test_the_controller_is_named_in_the_rows_the_targets_and_the_json(
     target = tmp_path / "speed.json"
     kind = "my_controller:FormationPD"
     code, out = bench_main(capsys, "--routes", "wrench", "--controller", kind,
-                           "--backend", "numpy", "--json", str(target))  # fmt: skip
+                           "--backend", "numpy", "--out", str(target))  # fmt: skip
     assert code == 0
     assert f"closed loop: controller {kind}, backend numpy" in out
     assert f"closed-loop ({kind}) / bare mj_step time per step, 4 drones, wrench route" in out
@@ -161,3 +161,15 @@ def test_a_short_real_run(monkeypatch, tmp_path, capsys):
         # Only consistency: on a shared 2-core machine a 300-step timing can come out either way.
         assert bare > 0 and closed > 0 and ratio == pytest.approx(closed / bare, rel=0.02)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_duration_sets_the_steps_of_every_row_and_set_reaches_every_run(fake, capsys, tmp_path):
+    target = tmp_path / "speed.json"
+    code, _ = bench_main(capsys, "--routes", "wrench", "--quick", "--duration", "0.25",
+                         "--set", "funnel.rho0=3", "-o", str(target))  # fmt: skip
+    assert code == 0
+    rows = json.loads(target.read_text())["rows"]
+    assert rows and all(r["steps"] == 250 for r in rows)
+    code, _ = bench_main(capsys, "--routes", "wrench", "--quick", "--steps", "300",
+                         "--duration", "0.25", "-o", str(target), "--force")  # fmt: skip
+    assert {r["steps"] for r in json.loads(target.read_text())["rows"]} == {300}

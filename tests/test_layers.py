@@ -36,6 +36,7 @@ LAYERS: list[tuple[str, ...]] = [
         "ppfc_mj.rotation",
         "ppfc_mj.jitkit",
         "ppfc_mj.provenance",
+        "ppfc_mj.arguments",
     ),
     ("ppfc_mj.reference", "ppfc_mj.control", "ppfc_mj.world"),
     ("ppfc_mj.scenario",),

@@ -7,6 +7,7 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
+from ppfc_mj.arguments import add_flight, add_force, add_out, add_quiet, refuse_existing
 from ppfc_mj.bench.measure import DEFAULT_STEPS, run_benchmark
 from ppfc_mj.bench.report import _HEADER, _format_row, print_report
 
@@ -19,7 +20,7 @@ DESCRIPTION = (
     "the recording, per physics step, for both rotor routes on generated grids of paper drones; "
     "then paper.yaml's 40 s run, `ppfc-mj run scenarios/paper.yaml` end to end and the kernel's "
     "compile time (skipped by --quick). Prints a table and the speed targets, each naming what "
-    "is measured against what limit; writes the report as JSON where --json says."
+    "is measured against what limit; writes the report as JSON where -o/--out says."
 )
 EPILOG = (
     "Exit status: 0 after measuring, whatever the targets (a measurement, not a gate); with "
@@ -35,10 +36,14 @@ EPILOG = (
 
 def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) -> None:
     where = "none, nothing is written" if default_json is None else str(default_json)
-    p.add_argument(
-        "--json", type=Path, default=default_json, metavar="FILE",
-        help=f"also write the report as JSON to FILE (default: {where})",
-    )  # fmt: skip
+    add_out(p, f"also write the report as JSON to FILE (default: {where})",
+            default=default_json, aliases=["--json"], metavar="FILE")  # fmt: skip
+    add_force(p, "an existing report FILE (checked before measuring)")
+    if default_json is not None:  # a benchmarks/ script refreshes its committed result file
+        p.set_defaults(force=True)
+    add_flight(p, "every run measured", duration_help="the simulated seconds of every row (its "
+               "physics steps, unless --steps) and of the paper runs")  # fmt: skip
+    add_quiet(p, "rows and report (only the 'wrote FILE' line and the --check verdict)")
     p.add_argument(
         "--drones", type=int, nargs="+", default=[4, 16, 64],
         help="drone counts (default 4 16 64; 256 and 1024 take minutes on the actuator route)",
@@ -80,6 +85,8 @@ def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) 
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Measure, print each row as it comes, then the rest; exit status per ``--check``."""
+    if args.out is not None:
+        refuse_existing(args.out, args.force)
     if args.sweep:  # ppfc-mj bench --sweep: ppfc_mj.bench.sweep
         from ppfc_mj.bench.sweep import run_from_args as sweep_benchmark
 
@@ -87,6 +94,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     printed = []
 
     def show(row: dict) -> None:
+        if args.quiet:
+            return
         if not printed:
             world = ", every world effect (--world)" if args.world else ""
             print(f"closed loop: controller {args.controller}, backend {args.backend}{world}",
@@ -98,18 +107,22 @@ def run_from_args(args: argparse.Namespace) -> int:
     report = run_benchmark(
         args.drones, args.routes, args.steps, quick=args.quick, repeat=args.repeat, on_row=show,
         controller=args.controller, backend=args.backend, world=args.world,
+        seed=args.seed, duration=args.duration, overrides=args.overrides,
     )  # fmt: skip
-    print_report(report, rows=False)
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=2) + "\n")
-        print(f"wrote {args.json}")
+    if not args.quiet:
+        print_report(report, rows=False)
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {args.out}")
     missed = [name for name, t in report["targets"].items() if not t["met"]]
     if args.check:
         if missed:
             print(f"--check: {len(missed)} target(s) missed: {', '.join(missed)}; exit 1")
             return EXIT_MISSED
         print("--check: every measured target met; exit 0")
+        return EXIT_MEASURED
+    if args.quiet:
         return EXIT_MEASURED
     print(
         f"exit 0: a measurement, not a gate ({len(missed)} target(s) missed; --check exits 1 "

@@ -3,6 +3,7 @@ paper.yaml end to end and the kernel's compile time (see :mod:`ppfc_mj.bench`)."
 
 from __future__ import annotations
 
+import copy
 import os
 import subprocess
 import sys
@@ -27,23 +28,25 @@ EXIT_MEASURED, EXIT_MISSED = 0, 1
 
 def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
                        controller: str = "ppfc", world: bool = False,
-                       coupling: str | None = None, engine: str = "auto"):  # fmt: skip
+                       coupling: str | None = None, engine: str = "auto",
+                       overrides: Sequence[str] = ()):  # fmt: skip
     """``n`` paper drones in a grid on the paper's helix, flown by ``controller`` on ``backend``
     with ``coupling`` (None: the build's) on ``engine`` (``controller.engine``), never stopped by
-    a breach; ``world``: :data:`WORLD`."""
+    a breach; ``world``: :data:`WORLD`; ``overrides``: ``KEY=VALUE`` as ``--set`` spells them."""
     from ppfc_mj.api import parse_scenario
+    from ppfc_mj.scenario.load import apply_assignments
 
     ctrl = {"kind": controller, "backend": backend, "on_breach": "continue", "engine": engine}
-    return parse_scenario(
-        {
-            "name": f"bench_grid_{n}",
-            "duration": steps * 0.001,
-            "physics": {"timestep": 0.001, "rotor_route": route},
-            "formation": {"kind": "grid", "count": n, "spacing": 1.0, "topology": "nearest"},
-            "controller": ctrl if coupling is None else {**ctrl, "coupling": coupling},
-            **(WORLD if world else {}),
-        }
-    )
+    data = copy.deepcopy({
+        "name": f"bench_grid_{n}",
+        "duration": steps * 0.001,
+        "physics": {"timestep": 0.001, "rotor_route": route},
+        "formation": {"kind": "grid", "count": n, "spacing": 1.0, "topology": "nearest"},
+        "controller": ctrl if coupling is None else {**ctrl, "coupling": coupling},
+        **(WORLD if world else {}),
+    })  # fmt: skip
+    apply_assignments(data, overrides, "the benchmark's generated grid")
+    return parse_scenario(data)
 
 
 def controller_overrides(controller: str = "ppfc", backend: str = "numba") -> list[str]:
@@ -174,19 +177,30 @@ def run_benchmark(
     controller: str = "ppfc",
     backend: str = "numba",
     world: bool = False,
+    *,
+    seed: int | None = None,
+    duration: float | None = None,
+    overrides: Sequence[str] = (),
 ) -> dict:
     """Measure; ``on_row`` sees each row as soon as it is measured (the rows take longest);
-    ``world``: the rows with every world effect on (:data:`WORLD`)."""
+    ``world``: the rows with every world effect on (:data:`WORLD`); ``seed`` and
+    ``overrides`` (``KEY=VALUE``) change every run; ``duration`` (s) sets the physics steps of
+    every row unless ``steps`` does, and the paper run's duration."""
     from ppfc_mj.api import load_scenario
 
+    sets = [*(["seed=" + str(seed)] if seed is not None else []), *overrides]
     rows = []
     for n in drones:
         k = steps or DEFAULT_STEPS.get(n, max(200, 100000 // max(n, 1)))
+        if duration is not None and steps is None:
+            k = max(1, round(duration / 0.001))
         for route in routes:
-            s = formation_scenario(n, route, k, backend, controller, world, engine="loop")
+            s = formation_scenario(n, route, k, backend, controller, world, engine="loop",
+                                   overrides=sets)  # fmt: skip
             cb = None
             if backend == "numba":  # the same run on the callback engine, in the same repeats
-                also = formation_scenario(n, route, k, backend, controller, world, None, "callback")
+                also = formation_scenario(n, route, k, backend, controller, world, None, "callback",
+                                          overrides=sets)  # fmt: skip
                 bare, closed, recorded, result, cb = _measure(s, k, repeat, also)
             else:
                 bare, closed, recorded, result = _measure(s, k, repeat)
@@ -219,7 +233,9 @@ def run_benchmark(
                     on_row(r)
     report: dict = {"controller": controller, "backend": backend, "world": world, "rows": rows}
     paper = ROOT / "scenarios" / "paper.yaml"
-    overrides = controller_overrides(controller, backend)
+    overrides = [*controller_overrides(controller, backend), *sets]
+    if duration is not None:
+        overrides.append(f"duration={duration}")
     if paper.exists() and not quick:
         s = load_scenario(paper, overrides)
         bare, closed, recorded, result = _measure(s, 5000, repeat)

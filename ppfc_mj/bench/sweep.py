@@ -216,9 +216,9 @@ def run_from_args(args: argparse.Namespace) -> int:
     and a missed target)."""
     report = run_sweep_benchmark(args.sweep_file, args.sweep_samples, args.workers, args.repeat)
     print(format_report(report))
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=2) + "\n")
-        print(f"wrote {args.json}")
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {args.out}")
     missed = [name for name, t in report["targets"].items() if not t["met"]]
     return 1 if args.check and missed else 0

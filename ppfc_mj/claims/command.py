@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 # runs is cheap to import (numpy and the simulation load inside fly_claims); rows is not
+from ppfc_mj.arguments import add_flight, add_force, add_out, add_quiet
 from ppfc_mj.claims.runs import QUICK_DURATION_S, ClaimRuns, fly_claims
 
 __all__ = ["COMMAND", "HELP", "DESCRIPTION", "EPILOG", "add_arguments", "run_from_args",
@@ -34,21 +35,18 @@ EPILOG = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
-                   help=f"output folder (default: {DEFAULT_OUT}/)")  # fmt: skip
+    add_out(p, f"output folder (default: {DEFAULT_OUT}/)", default=DEFAULT_OUT)
     p.add_argument(
         "--quick", action="store_true",
         help=f"shorten every run ({QUICK_DURATION_S:g} s unless --duration; the scale timing at "
         "4 and 16 drones, one repeat): values only, no verdicts",
     )  # fmt: skip
-    p.add_argument(
-        "--duration",
-        type=float,
-        default=None,
-        metavar="S",
-        help="shorten every simulated run to S seconds (values only, no verdicts)",
-    )
-    p.add_argument("--force", action="store_true", help="overwrite an earlier result in --out")
+    add_flight(
+        p, "every scenario the table flies (paper, paper_safe; not the scale timing's grids)",
+        note="values only, no verdicts",
+    )  # fmt: skip
+    add_force(p, "an earlier result in --out")
+    add_quiet(p, "progress lines and table")
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -59,6 +57,9 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append("--quick")
     if args.duration is not None:
         parts.append(f"--duration {args.duration:g}")
+    if args.seed is not None:
+        parts.append(f"--seed {args.seed}")
+    parts += [f"--set {o}" for o in args.overrides]
     return " ".join(parts)
 
 
@@ -105,8 +106,10 @@ def table_markdown(report: dict[str, Any]) -> str:
     """The table as Markdown (``claims.md``; the README's findings are this table)."""
     head = [f"Produced by `{report['command']}` (ppfc-mj {report['ppfc_mj_version']})."]
     if report["shortened"]:
-        head.append(f"**Shortened runs ({report['duration_s']:g} s each, scale timing "
-                    "reduced): the values are not the paper's setting and no verdict is "
+        what = (f"Shortened runs ({report['duration_s']:g} s each, scale timing reduced)"
+                if report["duration_s"] is not None or report.get("quick") else
+                "Runs changed by --seed or --set")  # fmt: skip
+        head.append(f"**{what}: the values are not the paper's setting and no verdict is "
                     "claimed.**")  # fmt: skip
     lines = ["| # | claim (section) | paper | measured | how measured | verdict | why |",
              "|---|---|---|---|---|---|---|"]  # fmt: skip
@@ -124,7 +127,7 @@ def _text(report: dict[str, Any]) -> str:
         out.append(f"{k:>2}. [{r['verdict']}] {r['id']}: paper {r['paper']}; "
                    f"measured {r['measured']}")  # fmt: skip
     if report["shortened"]:
-        out.append(f"(shortened runs: {report['duration_s']:g} s each; no verdicts claimed)")
+        out.append("(shortened or changed runs: no verdicts claimed)")
     return "\n".join(out)
 
 
@@ -139,15 +142,17 @@ def run_from_args(args: argparse.Namespace) -> int:
     prepare_out_dir(out, args.force)  # before anything flies
 
     def say(text: str) -> None:
-        print(f"ppfc-mj claims: {text}", file=sys.stderr, flush=True)
+        if not args.quiet:
+            print(f"ppfc-mj claims: {text}", file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
-    runs = fly_claims(args.duration, args.quick, say)
+    runs = fly_claims(args.duration, args.quick, say, seed=args.seed, overrides=args.overrides)
     report = claims_report(runs, _command_line(args))
     report["wall_s"]["total"] = round(time.perf_counter() - t0, 2)
     write_json_atomic(out / "claims.json", report)
     write_text_atomic(out / "claims.md", table_markdown(report))
-    print(_text(report))
+    if not args.quiet:
+        print(_text(report))
     say(f"measured in {report['wall_s']['total']:.1f} s; wrote {out / 'claims.json'}, "
         f"{out / 'claims.md'}")  # fmt: skip
     return 0

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -34,10 +34,12 @@ class ClaimRuns:
     duration_s: float | None
     quick: bool
     wall_s: dict[str, float] = field(default_factory=dict)
+    changed: bool = False  # flown with --seed or --set: not the paper's setting
 
     @property
     def shortened(self) -> bool:
-        return self.duration_s is not None or self.quick
+        """No verdicts: shortened runs, or runs changed by ``--seed`` / ``--set``."""
+        return self.duration_s is not None or self.quick or self.changed
 
     def scenario_path(self, name: str) -> Path:
         return scenario_file(name)
@@ -51,10 +53,15 @@ def fly_claims(
     duration_s: float | None = None,
     quick: bool = False,
     say: Callable[[str], None] | None = None,
+    *,
+    seed: int | None = None,
+    overrides: Sequence[str] = (),
 ) -> ClaimRuns:
     """Fly every run of the table (``duration_s``: shorten each; ``quick``: shorten to
     :data:`QUICK_DURATION_S` unless ``duration_s`` says otherwise, and time the scale at
-    :data:`~ppfc_mj.claims.scale.QUICK_SIZES` with fewer steps)."""
+    :data:`~ppfc_mj.claims.scale.QUICK_SIZES` with fewer steps; ``seed`` and ``overrides``,
+    ``KEY=VALUE`` as ``--set`` spells them, change every scenario flown, not the scale timing's
+    generated grids). Any of them makes the table values only (:attr:`ClaimRuns.shortened`)."""
     import time
 
     from ppfc_mj.api import load_scenario, simulate
@@ -67,9 +74,11 @@ def fly_claims(
     note = say or (lambda _text: None)
     wall: dict[str, float] = {}
 
-    def fly(label: str, overrides: list[str]) -> RunResult:
+    def fly(label: str, extra: list[str]) -> RunResult:
         t0 = time.perf_counter()
-        s = load_scenario(scenario_file(PAPER), overrides).with_overrides(duration=duration_s)
+        s = load_scenario(scenario_file(PAPER), [*overrides, *extra]).with_overrides(
+            duration=duration_s, seed=seed
+        )
         note(f"{label}: flying {s.name} for {s.duration:g} s")
         r = simulate(s, progress=False)
         wall[label] = round(time.perf_counter() - t0, 2)
@@ -78,14 +87,15 @@ def fly_claims(
     paper = fly("paper", [])
     no_net = fly("paper_no_network", ["controller.network.enabled=false"])
     try:
-        load_scenario(scenario_file(PAPER), ["funnel.rho0=2"])
+        load_scenario(scenario_file(PAPER), [*overrides, "funnel.rho0=2"])
         singular = None
     except ScenarioError as exc:
         singular = exc.reason
     t0 = time.perf_counter()
     note(f"compare: flying {PAPER_SAFE} with {', '.join(BASELINES)}")
     comparison = compare_controllers(scenario_file(PAPER_SAFE), list(BASELINES),
-                                     duration=duration_s, keep_results=True)  # fmt: skip
+                                     duration=duration_s, keep_results=True, seed=seed,
+                                     overrides=overrides)  # fmt: skip
     wall["compare"] = round(time.perf_counter() - t0, 2)
     t0 = time.perf_counter()
     sizes = QUICK_SIZES if quick or duration_s is not None else SIZES
@@ -97,4 +107,5 @@ def fly_claims(
                               f"distributed {r['distributed_us']} us, bare {r['bare_us']} us"),
     )  # fmt: skip
     wall["scale"] = round(time.perf_counter() - t0, 2)
-    return ClaimRuns(paper, no_net, comparison, singular, scale, duration_s, quick, wall)
+    return ClaimRuns(paper, no_net, comparison, singular, scale, duration_s, quick, wall,
+                     changed=seed is not None or bool(overrides))  # fmt: skip

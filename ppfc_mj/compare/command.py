@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from ppfc_mj.arguments import add_flight, add_force, add_out, add_quiet
 from ppfc_mj.compare.report import format_table, write_outputs
 from ppfc_mj.compare.runs import EXIT_INTERRUPTED, ControllerRun, fly, plan_comparison
 
@@ -41,26 +42,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="controller kinds to fly, in this order: shipped names or module:Class of your own "
         "(default: every controller that ships with ppfc-mj)",
     )  # fmt: skip
-    p.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        metavar="DIR",
-        help="output folder (default: runs/compare-NAME-TIME)",
-    )
-    p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    p.add_argument("--duration", type=float, default=None, help="override the duration (s)")
-    p.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-        help="override a scenario key for every controller (repeatable; value is YAML)",
-    )  # fmt: skip
+    add_out(p, "output folder (default: runs/compare-NAME-TIME)")
+    add_flight(p, "every controller's run")
     p.add_argument(
         "--filter", choices=("none", "cbf", "both"), default=None,
         help="the safety filter for every run: none, cbf, or both (each controller twice, rows "
         "KIND and KIND+cbf; same scenario and seed); default: the scenario's safety_filter",
     )  # fmt: skip
     p.add_argument("--no-record", action="store_true", help="skip DIR/compare.rrd")
-    p.add_argument("--force", action="store_true", help="overwrite an earlier compare in --out")
+    add_force(p, "an earlier compare in --out")
+    add_quiet(p, "progress lines and table (the files are written all the same)")
     p.add_argument(
         "--keep-runs", action="store_true",
         help="also write each controller's summary.json into DIR/KIND/",
@@ -92,7 +83,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     total = len(comparison.runs)
 
     def say(text: str) -> None:
-        print(f"ppfc-mj compare: {text}", file=sys.stderr, flush=True)
+        if not args.quiet:
+            print(f"ppfc-mj compare: {text}", file=sys.stderr, flush=True)
 
     def start(k: int, run: ControllerRun) -> None:
         say(f"[{k + 1}/{total}] {run.label}: flying {s.name} for {s.duration:g} s "
@@ -120,7 +112,10 @@ def run_from_args(args: argparse.Namespace) -> int:
         write_text_atomic(out / "error.txt", "\n".join(traces))
     for r in failed:
         where = f" (traceback in {out / 'error.txt'})" if r.traceback else ""
-        say(f"{r.label} {r.status}: {r.reason}{where}; the other controllers' results are written")
+        print(f"ppfc-mj compare: {r.label} {r.status}: {r.reason}{where}; the other controllers' "
+              "results are written", file=sys.stderr)  # fmt: skip
+    if args.quiet:
+        return comparison.exit_code()
     print(format_table(comparison))
     for path in written:
         print(f"  wrote {path}" + (f"  (open it with: rerun {path})" if path.suffix == ".rrd"

@@ -7,6 +7,8 @@ import os
 import sys
 from pathlib import Path
 
+from ppfc_mj.arguments import add_flight, add_force, add_out, add_quiet
+
 __all__ = ["COMMAND", "HELP", "DESCRIPTION", "EPILOG", "add_arguments", "run_from_args"]
 
 EXIT_DONE, EXIT_INTERRUPTED = 0, 130
@@ -35,8 +37,14 @@ EPILOG = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("sweep", type=Path, help="sweep YAML file (docs/sweeps.md)")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR",
-                   help="output folder (default: runs/sweep-NAME)")  # fmt: skip
+    add_out(p, "output folder (default: runs/sweep-NAME)")
+    add_flight(
+        p, "every sample's run",
+        seed_help="override the sweep file's seed (every sample's seed is drawn from it)",
+        duration_help="override the sweep file's duration of every run (s)",
+        set_help="override a key of the base scenario for every sample, e.g. --set "
+        "funnel.rho0=3.0 (repeatable; the value is YAML; a varied key is still drawn)",
+    )  # fmt: skip
     p.add_argument(
         "--executor", choices=["local", "ray", "serial", "threads"], default="local",
         help="local: a process pool on this machine (default); ray: Ray tasks (a local Ray, or "
@@ -55,9 +63,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="continue the sweep in DIR: skip the rows already written",
     )
-    p.add_argument(
-        "--force", action="store_true", help="start over in a DIR that holds an earlier sweep"
-    )
+    add_force(p, "an earlier sweep in --out (start over)")
+    add_quiet(p, "progress, table and file list")
     p.add_argument("--no-plots", action="store_true", help="skip sweep.png and sweep.html")
 
 
@@ -70,7 +77,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         print(f"ppfc-mj: error: --workers: must be >= 1 (got {args.workers})", file=sys.stderr)
         return 2
-    sweep = read_sweep(args.sweep)
+    sweep = read_sweep(args.sweep, seed=args.seed, duration=args.duration,
+                       overrides=args.overrides)  # fmt: skip
     out = args.out or Path("runs") / f"sweep-{sweep.name}"
     for note in sweep.notes:
         print(f"ppfc-mj sweep: {note}", file=sys.stderr)
@@ -78,13 +86,14 @@ def run_from_args(args: argparse.Namespace) -> int:
              "threads": f"{args.workers or os.cpu_count()} threads of this process",
              "ray": f"Ray at {args.address}" if args.address else
              f"a local Ray of {args.workers or os.cpu_count()} CPUs"}[args.executor]  # fmt: skip
-    print(
-        f"ppfc-mj sweep: {sweep.name}: {sweep.config.samples} samples x "
-        f"{len(sweep.controllers)} controller(s) ({', '.join(sweep.controllers)}) on "
-        f"{args.executor} ({where}) into {out}",
-        file=sys.stderr,
-        flush=True,
-    )
+    if not args.quiet:
+        print(
+            f"ppfc-mj sweep: {sweep.name}: {sweep.config.samples} samples x "
+            f"{len(sweep.controllers)} controller(s) ({', '.join(sweep.controllers)}) on "
+            f"{args.executor} ({where}) into {out}",
+            file=sys.stderr,
+            flush=True,
+        )
     try:
         outcome = run_sweep(
             sweep,
@@ -95,7 +104,7 @@ def run_from_args(args: argparse.Namespace) -> int:
             resume=args.resume,
             force=args.force,
             plots=not args.no_plots,
-            on_progress=progress_printer(),
+            on_progress=None if args.quiet else progress_printer(),
         )
     except SweepInterrupted as exc:
         print(f"ppfc-mj sweep: {exc}", file=sys.stderr)
@@ -105,6 +114,8 @@ def run_from_args(args: argparse.Namespace) -> int:
         print(
             f"ppfc-mj sweep: resumed: {outcome.skipped} rows were already written", file=sys.stderr
         )
+    if args.quiet:
+        return EXIT_DONE
     print(
         f"sweep {sweep.name}: {len(outcome.rows)} rows in {outcome.wall_s:.1f} s ({args.executor})"
     )

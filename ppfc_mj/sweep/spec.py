@@ -19,6 +19,7 @@ import copy
 import hashlib
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -175,8 +176,16 @@ def scenario_of(plan: Plan, item: Item):
     return parse_scenario(data, file=plan.base_file, overrides=overrides)
 
 
-def read_sweep(path: str | Path) -> Sweep:
-    """Read, validate and plan a sweep file (nothing runs).
+def read_sweep(
+    path: str | Path,
+    *,
+    seed: int | None = None,
+    duration: float | None = None,
+    overrides: Sequence[str] = (),
+) -> Sweep:
+    """Read, validate and plan a sweep file (nothing runs). ``seed`` and ``duration`` replace
+    the file's ``seed`` and ``duration``; ``overrides`` (``KEY=VALUE``, as ``--set`` spells
+    them) change the base scenario of every sample.
 
     Raises:
         ScenarioError: one line naming the file (the sweep file, or the base scenario for a
@@ -189,6 +198,8 @@ def read_sweep(path: str | Path) -> Sweep:
     if not isinstance(data, dict):
         kind = "empty" if data is None else f"a {type(data).__name__}"
         raise ScenarioError(file, "", f"the file must hold a mapping of sweep keys, it is {kind}")
+    data = {**data, **({"seed": seed} if seed is not None else {}),
+            **({"duration": duration} if duration is not None else {})}  # fmt: skip
     try:
         config = SweepConfig.model_validate(data)
     except ValidationError as exc:
@@ -196,7 +207,7 @@ def read_sweep(path: str | Path) -> Sweep:
     base_path = (Path(path).parent / config.base).resolve()
     if not base_path.is_file():
         raise ScenarioError(file, "base", f"no such scenario file: {base_path}")
-    base = read_scenario(base_path)
+    base = read_scenario(base_path, overrides)
     if config.duration is not None:
         base = base.with_overrides(duration=config.duration)
     build_checked(base)
