@@ -1,12 +1,12 @@
 """Speed of the closed loop against bare ``mj_step`` (N = 4, 16, 64 drones, both rotor routes).
 
 Not a test. Prints the table and writes ``benchmarks/results/speed.json`` of this checkout
-(the file the README's speed numbers come from; ``--json FILE`` writes elsewhere)::
+(the file the README's speed numbers come from; ``-o FILE`` writes elsewhere)::
 
-    python benchmarks/bench_speed.py [--json FILE] [--drones 4 16 64] [--steps K] [--quick]
+    python benchmarks/bench_speed.py [-o FILE] [--drones 4 16 64] [--steps K] [--quick]
                                      [--check]
 
-The same as ``ppfc-mj bench``, which writes no file unless ``--json`` says where; see
+The same as ``ppfc-mj bench``, which writes no file unless ``-o`` says where; see
 :mod:`ppfc_mj.bench` for what is measured and the exit status.
 """
 

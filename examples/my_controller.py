@@ -39,6 +39,7 @@ from ppfc_mj.control.base import (
     ControllerContext,
     Desired,
     Measurement,
+    NominalModel,
 )
 from ppfc_mj.control.laws.attitude import wrap_angle
 from ppfc_mj.control.laws.funnel import funnel_value
@@ -63,19 +64,21 @@ DEFAULTS = {"kp": 16.0, "kd": 8.0, "attitude_kp": 100.0, "attitude_kd": 20.0}
 """``controller.params`` keys and their defaults (a number, or ``[x, y, z]``)."""
 
 
-class FormationPD(Controller):
-    """PD formation control over ``E = H X_tilde`` with ``H^-1`` coupling (module docstring)."""
+class FormationPD(NominalModel, Controller):
+    """PD formation control over ``E = H X_tilde`` with ``H^-1`` coupling (module docstring).
+
+    :class:`~ppfc_mj.control.base.NominalModel` keeps the context's nominal model and gives
+    :meth:`safe_thrust_vector`: with ``safety_filter: {kind: cbf}`` in the scenario the thrust
+    vector goes through the CBF safety filter, as the shipped controllers' does."""
 
     # Every controller logs these five series (n, 3); a controller may add its own.
     telemetry_widths = {name: 3 for name in REQUIRED_TELEMETRY}
 
     def __init__(self, context: ControllerContext, params: PDGains) -> None:
         self.ctx, self.gains = context, params
-        self.mass = np.asarray(context.mass, dtype=float)[:, None]  # (n, 1) kg
-        self.inertia = np.asarray(context.inertia, dtype=float)  # (n, 3) kg m^2
-        self.lift = np.array([0.0, 0.0, context.gravity])  # g e3
-        self.min_uz = params.min_vertical_thrust * self.mass[:, 0] * context.gravity  # (n,) N
-        self.max_tan = float(np.tan(np.radians(params.max_tilt_deg)))
+        # mass (n,) kg, inertia (n, 3) kg m^2, lift g e3, the flyable thrust vector's bounds
+        # min_uz (n,) N and max_tan, and the safety filter where the scenario has one:
+        self.adopt(context, "inverse", params.min_vertical_thrust, params.max_tilt_deg)
         self.reset()
 
     @classmethod
@@ -118,8 +121,9 @@ class FormationPD(Controller):
         # PD on E, then each drone's own acceleration through H^-1.
         tracking = topo.coupling_inv @ (-g.kp * err - g.kd * err_dot)
         zero = np.zeros_like(tracking)  # no network, no disturbance estimate
-        u = virtual_input(desired.accel, tracking, zero, zero, self.lift, self.mass)
+        u = virtual_input(desired.accel, tracking, zero, zero, self.lift, self.mass[:, None])
         ux, uy, uz = limit_thrust_vector(u[:, 0], u[:, 1], u[:, 2], self.min_uz, self.max_tan)
+        ux, uy, uz, _ = self.safe_thrust_vector(ux, uy, uz, meas)  # unchanged without a filter
         body_z = meas.rotation[:, :, 2]  # (n, 3): the measured thrust direction R e3
         u1 = ux * body_z[:, 0] + uy * body_z[:, 1] + uz * body_z[:, 2]
         # Attitude: track the roll and pitch that point the thrust along u, and the yaw reference.

@@ -1,7 +1,7 @@
-# The threaded engine's measurement (issue 17): 100 samples of paper_safe.yaml at its full 40 s,
-# the followers' starts jittered by up to 2 cm per axis and the disturbance's amplitude drawn
-# around the paper's 0.1 N, flown by ppfc. Run it with --executor threads and --executor local:
-# the rows are the same but for their wall-time columns (README, "Two engines").
+# The threaded engine's measurement: 100 samples of paper_safe.yaml at its full 40 s, the followers'
+# starts jittered by up to 2 cm per axis and the disturbance's amplitude drawn around the
+# paper's 0.1 N, flown by ppfc. Run it with --executor threads and --executor local: the rows
+# are the same but for their wall-time columns (docs/speed.md, "Engines").
 name: paper_safe_threads
 description: >-
   paper_safe.yaml for its full 40 s, 100 samples: follower starts jittered by up to 2 cm per

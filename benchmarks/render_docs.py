@@ -1,0 +1,379 @@
+"""Render the result tables and the embedded examples of README.md and docs/ from their sources.
+
+A number in the README or the docs comes from one place: the result file that the command which
+measured it wrote (``benchmarks/results/*.json``: ``ppfc-mj bench``, ``ppfc-mj claims``,
+``ppfc-mj sweep``, the ``benchmarks/*.py`` scripts). A table in a Markdown file is a block::
+
+    <!-- table: NAME -->
+    ...rendered Markdown, never edited by hand...
+    <!-- /table -->
+
+and an example file shown verbatim (a scenario, a controller) is a block::
+
+    <!-- example: examples/minimal.yaml -->
+    ...the file in a fenced code block...
+    <!-- /example -->
+
+``python benchmarks/render_docs.py`` rewrites every block from its source;
+``python benchmarks/render_docs.py --check`` changes nothing and exits 1 naming every block
+that differs (``tests/test_docs.py`` runs the check). After measuring again, write the new
+result file, run this script, and commit both.
+
+Every table ends with a line naming its source file and the machine it was measured on (CPU
+model, cores, load, the versions of the packages the numbers depend on), as far as the result
+file records them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+
+__all__ = ["TABLES", "render_table", "render_file", "documents", "main"]
+
+BLOCK = re.compile(
+    r"(?P<open><!-- (?P<kind>table|example): (?P<name>[^ ]+?)(?: [^>]*)? -->\n)"
+    r"(?P<body>.*?)(?P<close><!-- /(?P=kind) -->)",
+    re.S,
+)
+
+
+def _load(name: str) -> dict[str, Any]:
+    return json.loads((RESULTS / name).read_text(encoding="utf-8"))
+
+
+def _machine(report: dict[str, Any]) -> str:
+    """``an AMD EPYC, 2 cores (load 1.5), mujoco 4.0.1, numba 0.68.1``: as far as recorded."""
+    m = report.get("machine")
+    versions = dict(report.get("versions") or {})
+    if isinstance(m, str):
+        return m
+    m = dict(m or {})
+    parts = []
+    cpu = m.get("cpu_model")
+    cores = m.get("cpus")
+    where = cpu if cpu else "CPU model not recorded"
+    if cores:
+        where += f", {cores} cores"
+    load = m.get("load_1min", m.get("load_average_1min"))
+    if isinstance(load, list):
+        load = max(load)
+    if load is not None:
+        where += f" (load {load:g})"
+    parts.append(where)
+    for key in ("mujoco", "numba", "numpy"):
+        v = m.get(key) or versions.get(key)
+        if v:
+            parts.append(f"{key} {v}")
+    return ", ".join(parts)
+
+
+def _source(files: list[str], report: dict[str, Any]) -> str:
+    names = ", ".join(f"`benchmarks/results/{f}`" for f in files)
+    return f"*Rendered from {names}; measured on {_machine(report)}.*"
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    """``digits`` significant digits, but never an exponent for a value >= 1."""
+    return f"{x:.0f}" if abs(x) >= 10 ** (digits - 1) else f"{x:.{digits}g}"
+
+
+def _table(head: list[str], rows: list[list[Any]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _speed_rows(rows: list[dict[str, Any]]) -> list[list[Any]]:
+    return [
+        [r["drones"], r["route"], _fmt(r["bare_us"]), _fmt(r["closed_us"]), f"{r['ratio']:.2f}",
+         f"{r['closed_us_per_drone']:.1f}", _fmt(r["real_time_factor"], 2)]
+        for r in rows
+    ]  # fmt: skip
+
+
+_SPEED_HEAD = ["drones", "route", "bare us/step", "closed loop us/step", "ratio",
+               "us per drone-step", "real-time factor"]  # fmt: skip
+
+
+def speed() -> str:
+    """Every row of ``ppfc-mj bench --drones 4 16 64 256`` and the 1024-drone row."""
+    a, b = _load("speed.json"), _load("speed_1024.json")
+    body = _table(_SPEED_HEAD, _speed_rows(a["rows"] + b["rows"]))
+    return body + "\n\n" + _source(["speed.json", "speed_1024.json"], a)
+
+
+def speed_short() -> str:
+    """The README's rows: 4, 64 and 1024 drones."""
+    a, b = _load("speed.json"), _load("speed_1024.json")
+    rows = [r for r in a["rows"] if r["drones"] in (4, 64)] + b["rows"]
+    body = _table(_SPEED_HEAD[:5], [r[:5] for r in _speed_rows(rows)])
+    return body + "\n\n" + _source(["speed.json", "speed_1024.json"], a)
+
+
+def speed_paper() -> str:
+    """The paper scenario's closed loop, end to end, and the kernel's compile time."""
+    a = _load("speed.json")
+    p, e, k = a["paper"], a["paper_end_to_end"], a["kernel_compile"]
+    rows = [
+        ["`paper.yaml` closed loop, 40 s", f"{p['closed_loop_s']:.2f} s",
+         f"{p['ratio']:.2f}x bare `mj_step` ({_fmt(p['closed_us'])} against "
+         f"{_fmt(p['bare_us'])} us/step)"],
+        ["`ppfc-mj run scenarios/paper.yaml`, end to end", f"{e['wall_s']:.1f} s",
+         "process start, model, run and recording"],
+        ["recording, on top of the closed loop", f"+{100 * p['recording_overhead']:.0f} %",
+         f"{_fmt(p['recorded_us'])} us/step with the recording written"],
+        ["the kernel's first compile", f"{k['cold_s']:.0f} s",
+         f"once per change of the laws; later runs load it in {k['warm_s']:.1f} s"],
+    ]  # fmt: skip
+    return _table(["what", "measured", "note"], rows) + "\n\n" + _source(["speed.json"], a)
+
+
+def speed_controllers() -> str:
+    """``ppfc-mj bench --controller K`` for every controller."""
+    d = _load("speed_controllers.json")
+    rows = []
+    for kind, rep in d["controllers"].items():
+        for r in rep["rows"]:
+            rows.append([kind, r["route"], _fmt(r["bare_us"]), _fmt(r["closed_us"]),
+                         f"{r['ratio']:.2f}"])  # fmt: skip
+    inner = next(iter(d["controllers"].values()))
+    body = _table(["controller", "route (4 drones)", "bare us/step", "closed loop us/step",
+                   "ratio"], rows)  # fmt: skip
+    return body + "\n\n" + _source(["speed_controllers.json"], inner) + f" `{d['command']}`."
+
+
+def env() -> str:
+    """The environments' steps per second against the numpy closed loop (N = 4)."""
+    d = _load("env.json")
+    names = {
+        "closed_numpy": "closed loop, numpy backend (`ppfc_mj.sim.loop.run`)",
+        "closed_numba": "closed loop, compiled kernel (`ppfc-mj run`'s default)",
+        "dm_env": "`make` (dm_env), 1 agent",
+        "gym": "`make_gym`, 1 agent",
+        "parallel": "`make_parallel`, 4 agents",
+    }
+    base = d["steps_per_s"]["closed_numpy"]
+    rows = [[names[k], f"{v:.0f}", f"{v / base:.2f}"] for k, v in d["steps_per_s"].items()]
+    body = _table(["what", "steps/s", "vs the numpy closed loop"], rows)
+    return body + "\n\n" + _source(["env.json"], d)
+
+
+def _mib(b: float) -> str:
+    return f"{b / 2**30:.2f} GiB" if b >= 2**30 else f"{b / 2**20:.0f} MiB"
+
+
+def scale() -> str:
+    """``benchmarks/bench_scale.py``: peak memory and wall time against the estimate."""
+    d = _load("scale.json")
+    rows = []
+    for r in d["rows"]:
+        rec = r["recording"]
+        rows.append([r["drones"], f"{r['duration_s']:g} s", "yes" if rec else "no",
+                     _mib(r["peak_bytes"]), _mib(r["estimated_peak_bytes"]),
+                     f"{r['wall_s']:.1f} s", f"{r['estimated_s']:.1f} s",
+                     _mib(r["recording_bytes"]) if rec else "",
+                     _mib(r["estimated_recording_bytes"]) if rec else ""])  # fmt: skip
+    head = ["drones", "duration", "recording", "peak memory", "estimate", "wall", "estimated",
+            "recording.rrd", "estimated"]  # fmt: skip
+    return _table(head, rows) + "\n\n" + _source(["scale.json"], d)
+
+
+def _sweep_rows(d: dict[str, Any]) -> list[list[Any]]:
+    rows = []
+    for kind, c in d["controllers"].items():
+        n, lo, hi = c["counts"], *c["wilson95"]
+        s_lo, s_hi = c["separation_wilson95"]
+        m = c["min_distance_m"]
+        rows.append([kind, n["safe"], n["unsafe"], n["breach"],
+                     f"{c['safe_fraction']:.3f} [{lo:.3f}, {hi:.3f}]",
+                     f"{c['separation_fraction']:.3f} [{s_lo:.3f}, {s_hi:.3f}]",
+                     f"{m['min']:.3f} / {m['q05']:.3f} / {m['median']:.3f}",
+                     f"{c['worst']['sample']}: {c['worst']['min_distance_m']:.3f} m"])  # fmt: skip
+    return rows
+
+
+def sweep() -> str:
+    """``ppfc-mj sweep sweeps/paper_robustness.yaml``: the verdicts per controller."""
+    d = _load("sweep_paper_robustness.json")
+    head = ["controller", "safe", "unsafe", "breach", "safe fraction [Wilson 95 %]",
+            "separation kept [95 %]", "min distance m: min / 5 % / median",
+            "worst sample"]  # fmt: skip
+    body = _table(head, _sweep_rows(d))
+    note = f"{d['samples']} samples x {len(d['controllers'])} controllers, paired"
+    return body + "\n\n" + _source(["sweep_paper_robustness.json"], d) + f" {note}."
+
+
+def _claims() -> dict[str, Any]:
+    return _load("claims.json")
+
+
+def claims() -> str:
+    """Every row of ``ppfc-mj claims``: the table ``claims.md`` holds."""
+    sys.path.insert(0, str(ROOT))
+    from ppfc_mj.claims.command import table_markdown
+
+    d = _claims()
+    return table_markdown(d).rstrip("\n") + "\n\n" + _source(["claims.json"], d)
+
+
+SHORT_CLAIMS = {
+    "setting_as_given": "the paper's rho0 = 2 with its start",
+    "observer_position": "position observer within 3 s",
+    "observer_attitude": "attitude observer within 3 s",
+    "networks": "networks converge within 4 s",
+    "attitude_2s": "attitude errors to zero within 2 s",
+    "funnel_enforced": "funnel bounds enforced",
+    "followers_above_025": "followers always > 0.25 m apart",
+    "follower12_above_04": "followers 1-2 never < 0.4 m",
+    "table3_mse_position": "Table 3 MSE position",
+    "table3_mse_attitude": "Table 3 MSE attitude",
+    "table3_min_distance": "Table 3 minimum distance",
+    "table3_thrust": "Table 3 thrust",
+    "table3_convergence": "Table 3 convergence time",
+    "safety_condition": "the paper's safety condition holds",
+    "vs_pid_smc_bounds": "bounds better than PID / SMC",
+    "vs_pid_smc_adaptation": "adaptation better than PID / SMC",
+    "decentralized_scale": "decentralized cheaper at scale",
+}
+"""A few words for each claim of ``ppfc-mj claims`` (its id; the README's grouped table)."""
+
+
+def claims_short() -> str:
+    """The README's claims, grouped by verdict: a few words each, with the row's number."""
+    d = _claims()
+    groups: dict[str, list[str]] = {}
+    for k, r in enumerate(d["rows"], 1):
+        groups.setdefault(r["verdict"], []).append(f"{SHORT_CLAIMS.get(r['id'], r['id'])} ({k})")
+    rows = [[f"**{v}**", len(c), "; ".join(c)] for v, c in groups.items()]
+    return (
+        _table(["verdict", "claims", "which (row of claims.md)"], rows)
+        + "\n\n"
+        + _source(["claims.json"], d)
+    )
+
+
+def compare_short() -> str:
+    """``paper_safe.yaml`` flown by ppfc, pid and smc, as ``ppfc-mj claims`` flies it."""
+    d = _claims()
+    rows = []
+    for r in d["runs"]["compare_paper_safe"]:
+        rows.append([r["controller"], f"{r['min_distance_m']:.3f}", r["collisions"],
+                     r["funnel_breaches"], f"{r['max_funnel_ratio']:.2f}",
+                     f"{r['final_position_error_m']:.3f}", r["verdict"]])  # fmt: skip
+    head = ["controller", "min distance m", "contacts", "funnel breaches", "max abs(E)/rho",
+            "error m", "verdict"]  # fmt: skip
+    return _table(head, rows) + "\n\n" + _source(["claims.json"], d)
+
+
+def exit_codes() -> str:
+    """The exit-code table of every command (``ppfc_mj.arguments.EXIT_CODES``)."""
+    sys.path.insert(0, str(ROOT))
+    from ppfc_mj.arguments import EXIT_CODES
+
+    rows = [[f"`{code}`", meaning] for code, meaning in EXIT_CODES]
+    return _table(["exit", "meaning"], rows) + "\n\n*Rendered from `ppfc_mj.arguments.EXIT_CODES`.*"
+
+
+def cli_grammar() -> str:
+    """Which shared options every command has, read from the real parser."""
+    import argparse
+
+    sys.path.insert(0, str(ROOT))
+    from ppfc_mj.cli import _parser
+
+    sub = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
+    flags = ["-o/--out", "--force", "--seed", "--duration", "--set", "--quiet"]
+    rows = []
+    for name, p in sub.choices.items():
+        opts = {s for a in p._actions for s in a.option_strings}
+        have = ["-o" in opts and "--out" in opts, *(f in opts for f in flags[1:])]
+        others = sorted({a.option_strings[-1] for a in p._actions if a.option_strings}
+                        - {"-h", "--help", "--out", "-o", "--force", "--seed", "--duration",
+                           "--set", "--quiet", "-q"} - {"--output", "--json"})  # fmt: skip
+        rows.append([f"`{name}`", *("yes" if h else "-" for h in have),
+                     " ".join(f"`{o}`" for o in others)])  # fmt: skip
+    body = _table(["command", *(f"`{f}`" for f in flags), "its own options"], rows)
+    return body + "\n\n*Rendered from the parser of `ppfc-mj` (`ppfc_mj/cli.py`).*"
+
+
+TABLES: dict[str, Callable[[], str]] = {
+    "exit_codes": exit_codes,
+    "cli_grammar": cli_grammar,
+    "speed": speed,
+    "speed_short": speed_short,
+    "speed_paper": speed_paper,
+    "speed_controllers": speed_controllers,
+    "env": env,
+    "scale": scale,
+    "sweep": sweep,
+    "claims": claims,
+    "claims_short": claims_short,
+    "compare_short": compare_short,
+}
+"""Table name -> its renderer (each reads its result files under ``benchmarks/results/``)."""
+
+_FENCE = {".yaml": "yaml", ".yml": "yaml", ".py": "python", ".sh": "bash"}
+
+
+def render_table(name: str) -> str:
+    """The Markdown of table ``name`` (``KeyError`` for a name not in :data:`TABLES`)."""
+    return TABLES[name]().rstrip("\n") + "\n"
+
+
+def _example(path: str) -> str:
+    text = (ROOT / path).read_text(encoding="utf-8").rstrip("\n")
+    return f"```{_FENCE.get(Path(path).suffix, '')}\n{text}\n```\n"
+
+
+def render_file(text: str, where: str = "") -> tuple[str, list[str]]:
+    """``text`` with every block rendered again, and the names of the blocks that changed."""
+    changed: list[str] = []
+
+    def one(m: re.Match[str]) -> str:
+        kind, name = m["kind"], m["name"]
+        if kind == "table":
+            if name not in TABLES:
+                raise SystemExit(f"{where}: unknown table {name!r} (known: {', '.join(TABLES)})")
+            body = render_table(name)
+        else:
+            body = _example(name)
+        if body != m["body"]:
+            changed.append(f"{where}: {kind} {name}")
+        return m["open"] + body + m["close"]
+
+    return BLOCK.sub(one, text), changed
+
+
+def documents() -> list[Path]:
+    """README.md and every Markdown page under docs/."""
+    return [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--check", action="store_true",
+                   help="change nothing; exit 1 when a block differs from its source")  # fmt: skip
+    args = p.parse_args(argv)
+    stale: list[str] = []
+    for doc in documents():
+        text = doc.read_text(encoding="utf-8")
+        new, changed = render_file(text, str(doc.relative_to(ROOT)))
+        stale += changed
+        if changed and not args.check:
+            doc.write_text(new, encoding="utf-8")
+    for line in stale:
+        print(("differs: " if args.check else "rendered: ") + line)
+    return 1 if (args.check and stale) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
