@@ -53,8 +53,9 @@ def cli(args: list[str], cwd: Path, timeout: float = 300) -> subprocess.Complete
             id="run",
         ),
         pytest.param(["validate"], ["scenarios", "--set", "certificate"], id="validate"),
-        pytest.param(["export-model"], ["scenario", "-o", "--out", "--output", "MJCF"],
-                     id="export-model"),
+        pytest.param(
+            ["export-model"], ["scenario", "-o", "--out", "--output", "MJCF"], id="export-model"
+        ),
     ],
 )
 def test_help(tmp_path, args, mentions):
