@@ -148,6 +148,14 @@ def test_a_bad_controller_is_one_line_and_exit_2(tmp_path):
 
 def test_a_short_real_run(monkeypatch, tmp_path, capsys):
     monkeypatch.chdir(tmp_path)
+    real, seen = measured._measure, []
+
+    def keep(*args, **kwargs):  # the real measurement; its unrounded times kept for the check
+        out = real(*args, **kwargs)
+        seen.append(out)
+        return out
+
+    monkeypatch.setattr(measured, "_measure", keep)
     code = bench.main(
         ["--drones", "4", "--routes", "wrench", "--steps", "300", "--repeat", "1", "--quick",
          "--controller", "ppfc"]
@@ -155,9 +163,13 @@ def test_a_short_real_run(monkeypatch, tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 0
     assert "closed loop: controller ppfc, backend numba" in out
-    for engine in ("python", "callback"):
+    ((bare, closed, _, _, callback),) = seen
+    for engine, loop in (("python", closed), ("callback", callback)):
         row = next(line for line in out.splitlines() if line.startswith(f"   4 wrench    {engine}"))
-        bare, closed, ratio = (float(v) for v in row.split()[3:6])
-        # Only consistency: on a shared 2-core machine a 300-step timing can come out either way.
-        assert bare > 0 and closed > 0 and ratio == pytest.approx(closed / bare, rel=0.02)
+        # Only consistency, and exact: the printed values are the measured ones, rounded as the
+        # row rounds them. Nothing is recomputed from the rounded times printed beside the ratio
+        # (6.3 / 2.2 is not 2.93), and on a shared 2-core machine a timing can go either way.
+        printed = [f"{round(bare, 2):.1f}", f"{round(loop, 2):.1f}", f"{round(loop / bare, 3):.2f}"]
+        assert row.split()[3:6] == printed
+        assert bare > 0 and loop > 0
     assert list(tmp_path.iterdir()) == []
