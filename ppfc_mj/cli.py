@@ -3,14 +3,18 @@
 Exit codes of ``run``: 0 completed and safe; 1 a safety criterion failed (minimum distance below
 the safety distance, a drone-drone contact, a funnel breach; ``controller.on_breach: stop`` ends
 the run at the breach); 2 bad input (including an output folder that holds an earlier run,
-without ``--force``, and ``safety.require_certificate`` with a certificate that fails);
+without ``--force``, one another ``ppfc-mj`` process is writing into, and
+``safety.require_certificate`` with a certificate that fails) or bad ground (outputs that do not
+fit the free disk space, or a full disk or an unwritable folder while writing them: one line
+naming the file, what was written intact, nothing cut left under a final name);
 3 the simulation diverged; 4 an internal error (a bug: one line on stderr, the traceback in
 ``DIR/error.txt``); 130 interrupted. Partial runs (1 after a stop, 3, 4, 130) still write
 ``summary.json`` (status and reason) and, where they can, ``recording.rrd``.
 
 Before a run starts, ``run`` and ``validate`` estimate its peak memory, result size and time
 (:mod:`ppfc_mj.sim.budget`) and refuse it (exit 2) when it would need more memory than the
-machine has available, or than ``--max-memory``.
+machine has available, or than ``--max-memory``, and ``run`` refuses one whose outputs would not
+fit the disk space free in ``--out`` (:func:`ppfc_mj.sim.budget.check_disk`).
 """
 
 from __future__ import annotations
@@ -61,8 +65,10 @@ def _parser() -> argparse.ArgumentParser:
         description="Run a scenario headless. Writes DIR/summary.json and DIR/recording.rrd "
         "and prints the metrics beside the paper's Table 3 and every safety criterion that "
         "failed. Never overwrites an earlier run in DIR unless --force. Refuses a run whose "
-        "estimated peak memory exceeds the memory available (or --max-memory). Exit codes: "
-        "0 safe, 1 unsafe, 2 bad input or too big, 3 diverged, 4 internal error (traceback in "
+        "estimated peak memory exceeds the memory available (or --max-memory), or whose "
+        "outputs would not fit the free disk space. Exit codes: "
+        "0 safe, 1 unsafe, 2 bad input, too big, or outputs that cannot be written (a full "
+        "disk; what was written stays intact), 3 diverged, 4 internal error (traceback in "
         "DIR/error.txt), 130 interrupted (partial results are written).",
     )
     run.add_argument("scenario", type=Path, help="scenario YAML file")
@@ -171,6 +177,15 @@ def _size(text: str) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from ppfc_mj.outputs import release_out_dirs
+
+    try:
+        return _main(argv)
+    finally:
+        release_out_dirs()  # the output folders this command held (ppfc_mj.outputs)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "run":
@@ -272,6 +287,9 @@ def _run(args: argparse.Namespace) -> int:
         out = default_out_dir(Path("runs"), f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     else:
         out = args.out
+    from ppfc_mj.sim.budget import check_disk
+
+    check_disk(spec, est, out)  # before anything is written
     prepare_out_dir(out, args.force)
     (out / ERROR_FILE).unlink(missing_ok=True)  # an earlier run's (--force)
     write_text_atomic(out / SCENARIO_FILE, _effective_scenario(args.scenario, scenario))
@@ -326,6 +344,13 @@ def _run(args: argparse.Namespace) -> int:
         kept = ", ".join(str(p) for p in written) or "nothing"
         print(f"ppfc-mj: interrupted while writing the outputs; written: {kept}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except PpfcError as exc:  # a full disk, a folder gone unwritable: bad ground, not a bug
+        # Nothing half-written under a final name (temporary names, checked, then renamed); a
+        # summary written before the recording failed stays, intact, beside no recording.
+        recording_path.unlink(missing_ok=True)
+        kept = ", ".join(str(p) for p in written) or "nothing"
+        print(f"ppfc-mj: error: {exc}; written: {kept}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except Exception as exc:  # the run is fine, writing its outputs failed: say so in both
         recording_path.unlink(missing_ok=True)
         where = "the summary" if summary_path not in written else "the recording"

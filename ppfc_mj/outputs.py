@@ -1,10 +1,27 @@
-"""Writing a run's outputs safely: temporary names renamed when complete, no silent overwrite."""
+"""Writing a run's outputs safely: temporary names renamed when complete, no silent overwrite,
+one writer per folder.
+
+The lock: every command that writes into an output folder holds ``DIR/.ppfc-mj.lock`` while it
+runs (:func:`lock_out_dir`; :func:`prepare_out_dir` takes it, and so does a sweep's store). The
+file names its owner (PID, host, command, start time) and is held with ``flock``: a second
+``ppfc-mj`` process given the same folder is refused in one line naming the owner. The kernel
+drops the ``flock`` of a process that dies, even by SIGKILL, so a lock file left behind by a
+killed process is stale: the next command takes it over and says so on stderr. The lock is
+released (and the file removed) when the command ends (:func:`release_out_dirs`, which
+``ppfc-mj`` calls on every exit) or, at the latest, when the process exits.
+"""
 
 from __future__ import annotations
 
+import atexit
+import errno
+import fcntl
 import json
 import math
 import os
+import socket
+import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +29,10 @@ from ppfc_mj.errors import PpfcError
 
 __all__ = [
     "OutputError",
+    "OutLock",
+    "LOCK_FILE",
+    "lock_out_dir",
+    "release_out_dirs",
     "prepare_out_dir",
     "holds_run",
     "default_out_dir",
@@ -39,21 +60,150 @@ def holds_run(out: Path) -> list[str]:
     return [name for name in OUTPUT_FILES if (out / name).exists()]
 
 
-def prepare_out_dir(out: Path, force: bool) -> None:
-    """Create ``out``; refuse when it already holds a run's outputs unless ``force``."""
+LOCK_FILE = ".ppfc-mj.lock"
+"""The lock file of an output folder (see the module docstring)."""
+_HELD: dict[str, OutLock] = {}  # the folders this process holds, by resolved path
+
+
+class OutLock:
+    """This process's hold on an output folder (:func:`lock_out_dir`); a context manager.
+
+    Attributes:
+        path: the lock file; stale: the owner line of a killed process whose lock was taken
+            over (``None`` when the folder was free).
+    """
+
+    def __init__(self, path: Path, fd: int, stale: str | None) -> None:
+        self.path, self.fd, self.stale, self.pid = path, fd, stale, os.getpid()
+        self._depth = 1
+
+    def release(self) -> None:
+        """Remove the lock file and drop the lock (only in the process that took it)."""
+        if self.fd < 0 or os.getpid() != self.pid:
+            return
+        _HELD.pop(str(self.path.parent.resolve()), None)
+        try:
+            if os.path.samestat(os.fstat(self.fd), os.stat(self.path)):
+                self.path.unlink()
+        except OSError:
+            pass
+        os.close(self.fd)
+        self.fd = -1
+
+    def __enter__(self) -> OutLock:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._depth -= 1
+        if self._depth <= 0:
+            self.release()
+
+
+def _owner_line() -> str:
+    command = " ".join(["ppfc-mj", *sys.argv[1:]]) if sys.argv else "ppfc-mj"
+    started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
+    return f"pid {os.getpid()} on {socket.gethostname()}, {command[:200]}, since {started}"
+
+
+def lock_out_dir(out: Path) -> OutLock:
+    """Hold ``out`` (created if missing) for this process: refused while another process holds
+    it, a stale lock of a killed process taken over (see the module docstring). Taking a folder
+    this process already holds again is allowed (the outermost ``with`` releases it).
+
+    Usage, for a command that writes into a folder of its own::
+
+        with lock_out_dir(out):
+            ...  # write the files
+
+    Raises:
+        OutputError: another process holds ``out``; or ``out`` cannot be created or written.
+    """
+    out = Path(out)
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out}: exists and is not a directory")
-    existing = holds_run(out)
-    if existing and not force:
-        raise OutputError(
-            f"{out}: already holds an earlier run ({', '.join(existing)}); "
-            "choose another --out or pass --force to overwrite"
-        )
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"{out}: cannot create the output folder: {exc.strerror}") from None
+    held = _HELD.get(str(out.resolve()))
+    if held is not None and held.fd >= 0:
+        held._depth += 1
+        return held
+    path = out / LOCK_FILE
+    for _ in range(10):  # another process may remove the file between our open and our flock
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise OutputError(f"{out}: cannot write in the output folder: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            owner = _read_owner(fd)
+            os.close(fd)
+            if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise OutputError(f"{out}: cannot lock the output folder: {exc.strerror}") from None
+            raise OutputError(
+                f"{out}: in use by another ppfc-mj process ({owner or 'owner unknown'}); wait "
+                "for it to end, or choose another --out"
+            ) from None
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(path))
+        except OSError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # we locked a file its owner had just removed: take the new one
+    else:
+        raise OutputError(f"{out}: cannot lock the output folder (it keeps changing)")
+    stale = _read_owner(fd) or None
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (_owner_line() + "\n").encode(), 0)
+    except OSError as exc:
+        os.close(fd)
+        raise OutputError(f"{out}: cannot write in the output folder: {exc.strerror}") from None
+    if stale:
+        print(f"ppfc-mj: note: {out}: took over the stale lock of a process that no longer runs "
+              f"({stale})", file=sys.stderr)  # fmt: skip
+    lock = OutLock(path, fd, stale)
+    _HELD[str(out.resolve())] = lock
+    return lock
+
+
+def _read_owner(fd: int) -> str:
+    try:
+        return os.pread(fd, 1000, 0).decode(errors="replace").strip()
+    except OSError:
+        return ""
+
+
+def release_out_dirs() -> None:
+    """Release every output folder this process holds (``ppfc-mj`` calls it on every exit)."""
+    for lock in list(_HELD.values()):
+        lock.release()
+
+
+atexit.register(release_out_dirs)
+
+
+def prepare_out_dir(out: Path, force: bool) -> None:
+    """Create ``out`` and hold it (:func:`lock_out_dir`, until :func:`release_out_dirs` or the
+    process exits); refuse when it already holds a run's outputs unless ``force``.
+
+    Raises:
+        OutputError: an earlier run's outputs (without ``force``), another process writing
+            there, a folder that cannot be created or written.
+    """
+    lock = lock_out_dir(out)  # first: a folder another process is writing is "in use"
+    existing = holds_run(out)
+    if existing and not force:
+        lock.__exit__()
+        raise OutputError(
+            f"{out}: already holds an earlier run ({', '.join(existing)}); "
+            "choose another --out or pass --force to overwrite"
+        )
     if not os.access(out, os.W_OK):
+        lock.__exit__()
         raise OutputError(f"{out}: the output folder is not writable")
 
 

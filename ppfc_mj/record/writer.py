@@ -42,7 +42,10 @@ per entity by Rerun itself (:mod:`ppfc_mj.record.columns`), instead of one ``log
 blueprint goes first (a viewer streaming the file applies it from the start), then the data in
 groups, each sent as soon as it is built so that Rerun's writer thread encodes one group while
 Python builds the next. The file is written to ``NAME.tmp`` and renamed over ``NAME`` only once
-complete.
+complete: Rerun's writer thread only logs its own write errors (a full disk: "No space left on
+device" on stderr, the file cut short), so the file is checked before the rename: it must end
+with the RRD footer Rerun writes last (:func:`rrd_complete`); one that does not raises
+:class:`RecordingError` with the space left, and the cut file is removed.
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
+import struct
 import uuid
 from collections.abc import Callable
 from pathlib import Path
@@ -81,6 +86,7 @@ __all__ = [
     "default_blueprint",
     "recording_id",
     "RecordingError",
+    "rrd_complete",
     "TIMELINE",
     "NEAR_FACTOR",
     "drone_path",
@@ -153,6 +159,8 @@ def save_rrd(
         rec.send_recording_name(title)
         send(rec)
         rec.disconnect()  # flushes everything to the file, then closes it
+        if not rrd_complete(tmp):
+            raise RecordingError(f"{path}: cannot write the recording: {_why_cut(tmp)}")
         os.replace(tmp, path)
     except BaseException as exc:
         rec.disconnect()
@@ -161,6 +169,40 @@ def save_rrd(
             raise RecordingError(f"{path}: cannot write the recording: {exc}") from exc
         raise
     return path
+
+
+_FOOTER = b"RRF2FOOT"  # what Rerun (0.41) writes last in an .rrd file: magic, then a u32 version
+_FOOTER_TAIL = 8 + 8 + 4 + len(_FOOTER) + 4  # footer offset u64, length u64, checksum, magic, u32
+
+
+def rrd_complete(path: Path) -> bool:
+    """Whether ``path`` is a whole ``.rrd`` file: it ends with Rerun's footer, whose offset and
+    length account for the file's size (a file cut by a full disk, or by a writer that stopped,
+    does not)."""
+    try:
+        n = os.path.getsize(path)
+        if n < _FOOTER_TAIL:
+            return False
+        with open(path, "rb") as f:
+            f.seek(n - _FOOTER_TAIL)
+            tail = f.read(_FOOTER_TAIL)
+    except OSError:
+        return False
+    offset, length = struct.unpack("<QQ", tail[:16])
+    return tail[20:28] == _FOOTER and offset + length + _FOOTER_TAIL == n
+
+
+def _why_cut(tmp: Path) -> str:
+    """Why Rerun's writer stopped short, in words (a full disk, else unknown)."""
+    try:
+        cut = os.path.getsize(tmp)
+        free = shutil.disk_usage(tmp.parent).free
+    except OSError:
+        return "the file was not written (the folder is not writable?)"
+    if free < (1 << 20):
+        return (f"no space left on the device ({free / (1 << 20):.1f} MiB free; the file was cut "
+                f"at {cut / (1 << 20):.1f} MiB and removed)")  # fmt: skip
+    return f"Rerun's writer stopped at {cut / (1 << 20):.1f} MiB (see its message above)"
 
 
 def _log_all(

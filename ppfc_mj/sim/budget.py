@@ -16,6 +16,11 @@ and without the recording); ``python benchmarks/bench_scale.py`` measures them a
 each estimate beside the measurement. The time is the closed loop's cost per physics step
 measured by ``ppfc-mj bench`` (``benchmarks/results/speed.json``) times the steps, plus the
 scene build and the recording: a rough figure, right to within a factor of about two.
+
+Disk: :func:`check_disk` refuses a run whose outputs (the recording's estimated size, plus
+:data:`DISK_MARGIN` for the summary and the scenario) would not fit in the space free on the
+output folder's file system (:func:`free_disk`), with the same kind of one-line refusal naming
+what fits. Any command that writes a file whose size it can estimate calls it before the work.
 """
 
 from __future__ import annotations
@@ -31,7 +36,17 @@ from ppfc_mj.control.base import controller_class
 from ppfc_mj.errors import PpfcError
 from ppfc_mj.sim.result import series_shapes
 
-__all__ = ["Estimate", "estimate", "available_memory", "parse_size", "check_fits", "BudgetError"]
+__all__ = [
+    "Estimate",
+    "estimate",
+    "available_memory",
+    "parse_size",
+    "check_fits",
+    "free_disk",
+    "check_disk",
+    "DISK_MARGIN",
+    "BudgetError",
+]
 
 MiB = 1 << 20
 MEM_BASE = 200 * MiB  # Python, numpy, MuJoCo, numba and the loaded kernel
@@ -201,6 +216,53 @@ def check_fits(spec: RunSpec, est: Estimate, limit: int, limit_name: str) -> Non
         f"{where}: the run would need ~{size(est.peak_bytes)} of memory, more than {limit_name} "
         f"({size(limit)}): {est.rows:,} logged rows x {size(est.row_bytes)} = "
         f"{size(est.log_bytes)} of results{fix}"
+    )
+
+
+DISK_MARGIN = 4 * MiB  # summary.json, scenario.yaml, error.txt: well under this
+
+
+def free_disk(path: Path) -> int | None:
+    """Bytes free to this user on the file system of ``path`` (or of its nearest existing
+    parent, for a folder not made yet); ``None`` if unknown."""
+    path = Path(path).absolute()
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    try:
+        st = os.statvfs(path)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+def check_disk(spec: RunSpec, est: Estimate, out: Path, free: int | None = None,
+               copies: int = 1) -> None:  # fmt: skip
+    """Raise :class:`BudgetError` when ``copies`` times the run's files (the recording's
+    estimate plus :data:`DISK_MARGIN`) exceed the space free for ``out`` (``free``, default
+    :func:`free_disk`), naming the duration that fits or ``--no-record``.
+
+    Args:
+        copies: runs writing into ``out`` (``ppfc-mj compare``: one recording holds them all).
+    """
+    free = free_disk(out) if free is None else free
+    need = copies * est.recording_bytes + DISK_MARGIN
+    if free is None or need <= free:
+        return
+    s = spec.scenario
+    hints = []
+    per_row = copies * RRD_PER_LOG * est.row_bytes
+    rows = (free - DISK_MARGIN - copies * RRD_PER_DRONE * est.n_drones) / per_row if per_row else 0
+    seconds = (rows - 1) / s.logging.rate
+    if est.recording and seconds >= s.physics.timestep:
+        hints.append(f"--set duration={_floor(seconds)}")
+    if est.recording and free > DISK_MARGIN:
+        hints.append("--no-record")
+    fix = "; it fits with " + " or ".join(hints) if hints else "; free some space first"
+    where = s.source_file or "<scenario>"
+    rec = f" (recording ~{size(copies * est.recording_bytes)})" if est.recording else ""
+    raise BudgetError(
+        f"{where}: the run would write ~{size(need)} into {out}{rec}, more than the "
+        f"{size(max(free, 0))} free on its file system{fix}"
     )
 
 
