@@ -13,6 +13,8 @@ import json
 import os
 import signal
 import socket
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -28,7 +30,14 @@ from ppfc_mj.sweep import read_sweep, run_sweep
 from ppfc_mj.sweep.aggregate import wilson
 from ppfc_mj.sweep.ray_executor import loopback_only
 from ppfc_mj.sweep.run import SWEEP_JSON
-from ppfc_mj.sweep.runner import KILL_HOOK, VERDICTS, WALL_COLUMNS, verdict_class
+from ppfc_mj.sweep.runner import (
+    ATTEMPTS,
+    KILL_HOOK,
+    LOST_STATUSES,
+    VERDICTS,
+    WALL_COLUMNS,
+    verdict_class,
+)
 from ppfc_mj.sweep.spec import sample_stream
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -152,19 +161,30 @@ def test_rows_aggregates_plots_and_a_runnable_worst_sample(local_sweep):
 
 
 def test_a_killed_worker_costs_only_its_run(local_sweep, monkeypatch, tmp_path):
-    """Sample 1's worker is SIGKILLed on both attempts: an error row; sample 2's on its first
-    only: retried, the same row as without the kill; sample 0 untouched."""
+    """Sample 1's worker is SIGKILLed on every attempt: a lost run, not a row, kept out of the
+    aggregates and listed apart, then flown by --resume; sample 2's on its first attempt only:
+    retried, the same row as without the kill; sample 0 untouched."""
     path, out, _ = local_sweep
     monkeypatch.setenv(KILL_HOOK, "1,2@1")
-    run_sweep(path, tmp_path / "killed", workers=2, plots=False)
-    rows, clean = _rows(tmp_path / "killed"), _rows(out)
-    for r, c in zip(rows, clean, strict=True):
-        if r["sample"] == 1:
-            assert r["verdict"] == "error" and r["status"] == "worker_died"
-            assert "died" in r["message"] and r["attempts"] == 2
-        else:
-            assert r["attempts"] == (2 if r["sample"] == 2 else 1)
-            assert _without_wall([r], ("attempts",)) == _without_wall([c], ("attempts",))
+    killed = tmp_path / "killed"
+    outcome = run_sweep(path, killed, workers=2, plots=False)
+    rows, clean = _rows(killed), _rows(out)
+    assert outcome.status == "incomplete" and "2 of 6 runs could not be flown" in outcome.note
+    assert sorted((r["sample"], r["controller"]) for r in outcome.lost) == [(1, "pid"), (1, "ppfc")]
+    assert all(r["status"] == "worker_died" and r["attempts"] == ATTEMPTS for r in outcome.lost)
+    report = json.loads((killed / SWEEP_JSON).read_text())
+    assert report["lost_runs"] == 2 and report["controllers"]["ppfc"]["runs"] == 2
+    assert [r["sample"] for r in rows] == [0, 0, 2, 2]
+    for r in rows:
+        c = next(
+            c for c in clean if (c["sample"], c["controller"]) == (r["sample"], r["controller"])
+        )
+        assert r["attempts"] == (2 if r["sample"] == 2 else 1)
+        assert _without_wall([r], ("attempts",)) == _without_wall([c], ("attempts",))
+    monkeypatch.delenv(KILL_HOOK)
+    resumed = run_sweep(path, killed, workers=2, resume=True, plots=False)
+    assert resumed.status == "completed" and resumed.skipped == 4 and not resumed.lost
+    assert _without_wall(_rows(killed), ("attempts",)) == _without_wall(clean, ("attempts",))
 
 
 def test_ctrl_c_keeps_the_finished_rows_and_resume_continues(tmp_path, capsys):
@@ -239,6 +259,69 @@ def test_ray_gives_the_rows_of_the_local_pool(local_sweep, tmp_path):
     rows = _rows(tmp_path / "ray")
     assert _without_wall(rows) == _without_wall(_rows(out))
     assert {r["worker"] for r in rows} != {r["worker"] for r in _rows(out)}
+
+
+def _descendant(pid: int, comm: str) -> int | None:
+    """The first process named ``comm`` below ``pid`` (this test's own, not another's Ray)."""
+    parents = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+        except OSError:
+            continue
+        name, rest = text[text.index("(") + 1 : text.rindex(")")], text[text.rindex(")") + 2 :]
+        parents[int(stat.parent.name)] = (int(rest.split()[1]), name)
+    for child, (_, name) in parents.items():
+        up = child
+        while up in parents and up != pid:
+            up = parents[up][0]
+        if up == pid and name == comm:
+            return child
+    return None
+
+
+@pytest.mark.skipif(not loopback_only(), reason="Ray needs a loopback-only network namespace "
+                    "here (unshare -n; ip link set lo up): a local Ray binds the machine's own "
+                    "address")  # fmt: skip
+def test_a_killed_raylet_loses_runs_not_rows_and_resume_flies_them(tmp_path):
+    """``ppfc-mj sweep --executor ray`` whose local raylet is SIGKILLed once the first rows are
+    on disk: exit 4 with the table and a last line saying how to resume, no row with a worker
+    or node status; ``--resume`` on the local pool then flies every lost run."""
+    pytest.importorskip("ray")
+    path = _sweep_file(tmp_path, "raylet", samples=16, controllers="[ppfc]",
+                       vary="vary:\n  funnel.rho0: {uniform: [2.7, 3.0]}\n")  # fmt: skip
+    out = tmp_path / "out"
+    sweep = subprocess.Popen(
+        [sys.executable, "-m", "ppfc_mj.cli", "sweep", str(path), "--out", str(out),
+         "--executor", "ray", "--workers", "2", "--no-plots"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 300
+        while not list(out.glob("shards/part-*.parquet")) and time.monotonic() < deadline:
+            assert sweep.poll() is None, sweep.stderr.read()
+            time.sleep(0.05)
+        raylet = _descendant(sweep.pid, "raylet")
+        assert raylet is not None
+        os.kill(raylet, signal.SIGKILL)
+        stdout, stderr = sweep.communicate(timeout=300)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+    assert sweep.returncode == 4, stderr[-2000:]
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith("ppfc-mj sweep: incomplete: ") and "its Ray node was lost" in last
+    assert last.endswith(f"ppfc-mj sweep {path} --out {out} --resume")
+    assert "safe fraction" in stdout  # the table of what was flown
+    rows, report = _rows(out), json.loads((out / SWEEP_JSON).read_text())
+    assert 0 < len(rows) < 16 and report["lost_runs"] == 16 - len(rows)
+    assert not {r["status"] for r in rows} & set(LOST_STATUSES)
+    assert report["controllers"]["ppfc"]["runs"] == len(rows)
+    outcome = run_sweep(path, out, workers=2, resume=True, plots=False)
+    assert outcome.status == "completed" and not outcome.lost
+    rows = _rows(out)
+    assert [r["sample"] for r in rows] == list(range(16))
+    assert not {r["status"] for r in rows} & set(LOST_STATUSES)
 
 
 def test_threads_give_the_rows_of_the_local_pool(local_sweep, tmp_path):

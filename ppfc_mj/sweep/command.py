@@ -9,7 +9,7 @@ from pathlib import Path
 
 __all__ = ["COMMAND", "HELP", "DESCRIPTION", "EPILOG", "add_arguments", "run_from_args"]
 
-EXIT_DONE, EXIT_INTERRUPTED = 0, 130
+EXIT_DONE, EXIT_INCOMPLETE, EXIT_INTERRUPTED = 0, 4, 130
 
 COMMAND = "sweep"
 HELP = "Monte-Carlo sweep: fly a scenario over many sampled variations; how often is it safe?"
@@ -26,8 +26,13 @@ DESCRIPTION = (
 EPILOG = (
     "Exit status: 0 when every row is written, whatever the verdicts (a measurement, not a "
     "gate; error and timeout rows are counted in the table); 2 bad input (the sweep file, its "
-    "base scenario, a vary key, an output folder that holds another sweep); 130 interrupted "
-    "(the finished rows are kept in DIR/runs.parquet; --resume continues). Ray: pip install "
+    "base scenario, a vary key, an output folder that holds another sweep or that another "
+    "ppfc-mj process is writing into) or a full disk (the rows written so far are kept; "
+    "--resume continues); 4 incomplete: runs the infrastructure could not fly (a worker or a "
+    "Ray node lost on each of its 3 attempts, an executor that failed) are not rows and not in "
+    "the table, which covers the others; a last line says how many and how to resume (--resume "
+    "flies them, on any executor); 130 interrupted (the finished rows are kept in "
+    "DIR/runs.parquet; --resume continues). Ray: pip install "
     "'ppfc-mj[ray]'; --executor ray starts a local Ray unless --address names a cluster. "
     "Sweep keys and columns: docs/sweeps.md."
 )
@@ -111,4 +116,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     print(format_summary(sweep, outcome.aggregates))
     for path in outcome.files:
         print(f"  wrote {path}")
+    if outcome.status == "incomplete":
+        print(f"ppfc-mj sweep: incomplete: {outcome.note}: ppfc-mj sweep {args.sweep} --out "
+              f"{out} --resume", file=sys.stderr)  # fmt: skip
+        return EXIT_INCOMPLETE
     return EXIT_DONE

@@ -12,9 +12,13 @@ The local pool is a standard :class:`concurrent.futures.ProcessPoolExecutor`, on
 (``<tmp>/<pid>``). A worker that dies (SIGKILL, out of memory) breaks the pool: the others are
 terminated by the pool (they remove their note on SIGTERM), so the notes left name the item the
 dead worker was flying. That item is charged an attempt and the unfinished items go to a fresh
-pool; an item whose worker dies on its second attempt becomes an ``error`` row. Ctrl-C cancels
+pool (see below for an item whose worker keeps dying). Ctrl-C cancels
 the runs not started, waits for those in flight (their rows are kept; a second Ctrl-C abandons
 them) and raises KeyboardInterrupt.
+
+An item whose worker dies on each of its :data:`~ppfc_mj.sweep.runner.ATTEMPTS` attempts is
+handed over as a lost record (:func:`died_every_time`), never a row; a pool that keeps breaking
+outside any run raises :class:`SweepExecutorError` (the sweep then ends with what it has).
 """
 
 from __future__ import annotations
@@ -33,10 +37,10 @@ from pathlib import Path
 from typing import Any
 
 from ppfc_mj.errors import PpfcError
-from ppfc_mj.sweep.runner import failed_row, run_chunk, run_item
+from ppfc_mj.sweep.runner import ATTEMPTS, lost_row, run_chunk, run_item
 from ppfc_mj.sweep.spec import Item, Plan
 
-__all__ = ["EXECUTORS", "run_serial", "run_local", "died_twice", "SweepExecutorError"]
+__all__ = ["EXECUTORS", "run_serial", "run_local", "died_every_time", "SweepExecutorError"]
 
 EXECUTORS = ("local", "ray", "serial", "threads")
 OnRows = Callable[[list[dict[str, Any]]], None]
@@ -48,10 +52,10 @@ class SweepExecutorError(PpfcError):
     """An executor that cannot run the sweep (Ray missing, workers that keep dying)."""
 
 
-def died_twice(item: Item) -> dict[str, Any]:
-    """The ``error`` row of an item whose worker died on both attempts."""
-    return failed_row(item, "error", "the worker process died during this run on both "
-                      "attempts (killed, or out of memory?)", status="worker_died")  # fmt: skip
+def died_every_time(item: Item, where: str = "worker process") -> dict[str, Any]:
+    """The lost record of an item whose worker died on every one of its attempts."""
+    return lost_row(item, "worker_died", f"the {where} died during this run on each of its "
+                    f"{item.attempt} attempts (killed, or out of memory?)")  # fmt: skip
 
 
 def run_serial(plan: Plan, items: Sequence[Item], controllers: Sequence[str],
@@ -127,8 +131,8 @@ def run_local(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_
                 )
             for key in sorted(culprits):
                 item = pending[key]
-                if item.attempt >= 2:
-                    on_rows([died_twice(item)])
+                if item.attempt >= ATTEMPTS:
+                    on_rows([died_every_time(item)])
                     del pending[key]
                 else:
                     pending[key] = replace(item, attempt=item.attempt + 1)

@@ -1,5 +1,15 @@
 """A sweep from start to end: plan, skip what a resumed folder holds, fly the rest on an
-executor, write the rows as they finish, merge, aggregate, write the outputs."""
+executor, write the rows as they finish, merge, aggregate, write the outputs.
+
+The output folder is held (:func:`ppfc_mj.outputs.lock_out_dir`) from the start to the end: a
+second sweep, run or compare given the same folder is refused. Runs the infrastructure could not
+fly (:data:`ppfc_mj.sweep.runner.LOST_STATUSES`), and every run not flown when the executor
+itself failed, are *lost*: out of the rows and the aggregates, listed in ``sweep.json``
+(``lost``), and the outcome's status is ``incomplete`` with a note saying how many and how to
+resume. A write that fails (a full disk) ends the sweep with
+:class:`~ppfc_mj.outputs.OutputError`: the shards written so far are complete and kept, and
+``--resume`` continues once there is room.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +22,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ppfc_mj.outputs import OutputError
 from ppfc_mj.sweep.executors import EXECUTORS, SweepExecutorError, run_local, run_serial
 from ppfc_mj.sweep.runner import KILL_HOOK
 from ppfc_mj.sweep.spec import Sweep, read_sweep
@@ -28,12 +39,14 @@ class SweepOutcome:
 
     sweep: Sweep
     out: Path
-    status: str  # completed | interrupted
+    status: str  # completed | incomplete (runs lost) | interrupted
     rows: list[dict[str, Any]]
     aggregates: dict[str, Any]
     files: list[Path] = field(default_factory=list)
     skipped: int = 0  # rows a resumed folder already held
     wall_s: float = 0.0
+    lost: list[dict[str, Any]] = field(default_factory=list)  # runs not flown (not rows)
+    note: str = ""  # why it is incomplete or interrupted, and how to resume
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -85,6 +98,18 @@ def run_sweep(
     if not isinstance(sweep, Sweep):
         sweep = read_sweep(sweep)
     out = Path(out)
+    from ppfc_mj.outputs import lock_out_dir
+
+    with lock_out_dir(out):  # one writer in the folder, from the first file to the last
+        return _sweep_in(sweep, out, executor, workers, address, resume, force, plots,
+                         on_progress)  # fmt: skip
+
+
+def _sweep_in(sweep: Sweep, out: Path, executor: str, workers: int | None, address: str | None,
+              resume: bool, force: bool, plots: bool,
+              on_progress: Callable[[int, int, Counter], None] | None) -> SweepOutcome:  # fmt: skip
+    from ppfc_mj.sweep.runner import is_lost
+
     store = Store(out, sweep, resume=resume, force=force)
     done = store.finished() if resume else set()
     items = [i for i in sweep.items() if i.key not in done]
@@ -95,12 +120,12 @@ def run_sweep(
     def on_rows(rows: list[dict[str, Any]]) -> None:
         store.add(rows)
         counts.update(r["verdict"] for r in rows)
-        finished[0] += len(rows)
+        finished[0] += sum(not is_lost(r) for r in rows)
         if on_progress is not None:
             on_progress(finished[0], total, counts)
 
     t0 = time.perf_counter()
-    status, note = "completed", ""
+    status, note, failure = "completed", "", ""
     try:
         if items:
             _execute(executor, sweep, items, on_rows, workers, address)
@@ -110,6 +135,20 @@ def run_sweep(
                 "ppfc-mj sweep --resume continues it")  # fmt: skip
         outcome = _finish(sweep, store, status, note, len(done), time.perf_counter() - t0, plots)
         raise SweepInterrupted(outcome, note) from None
+    except SweepExecutorError as exc:  # the executor failed part-way: the rows so far count
+        failure = str(exc)
+    except OutputError as exc:  # a full disk: no merge (it would not fit either); shards kept
+        raise OutputError(
+            f"{exc}; the {finished[0] - len(done)} rows written before are kept in "
+            f"{out / 'shards'}: ppfc-mj sweep --resume continues once there is room"
+        ) from None
+    missing = total - len(store.finished())
+    if missing:
+        status = "incomplete"
+        why = failure or "; ".join(sorted({r["message"] for r in store.lost.values()}))
+        note = (f"{missing} of {total} runs could not be flown ({why}); they are not rows "
+                "and not in the aggregates; ppfc-mj sweep --resume (any executor) flies "
+                "them")  # fmt: skip
     return _finish(sweep, store, status, note, len(done), time.perf_counter() - t0, plots)
 
 
@@ -138,6 +177,8 @@ def _finish(sweep: Sweep, store: Store, status: str, note: str, skipped: int, wa
 
     table = store.merge(status, note)
     rows = table.to_pylist()
+    lost = [{k: r.get(k) for k in ("sample", "controller", "seed", "status", "message",
+                                   "attempts")} for r in store.lost.values()]  # fmt: skip
     agg = aggregate(sweep, rows)
     out = store.out
     files = [out / "runs.parquet", *write_worst(sweep, agg, out)]
@@ -145,7 +186,7 @@ def _finish(sweep: Sweep, store: Store, status: str, note: str, skipped: int, wa
         "sweep": sweep.name, "sweep_file": str(sweep.file), "base": sweep.plan.base_file,
         "status": status, "note": note, "samples": sweep.config.samples,
         "seed": sweep.config.seed, "controllers": list(sweep.controllers),
-        "paired": sweep.paired, "rows": len(rows),
+        "paired": sweep.paired, "rows": len(rows), "lost_runs": len(lost), "lost": lost,
         "expected_rows": sweep.config.samples * len(sweep.controllers),
         "resumed_rows": skipped, "wall_s": round(wall, 3), "notes": list(sweep.notes),
         "vary": {k: {d.kind: d.args} for k, d in sweep.config.vary.items()},
@@ -158,7 +199,7 @@ def _finish(sweep: Sweep, store: Store, status: str, note: str, skipped: int, wa
 
         files.append(write_png(sweep, rows, out / "sweep.png"))
         files.append(write_html(sweep, rows, report, out / "sweep.html"))
-    return SweepOutcome(sweep, out, status, rows, agg, files, skipped, wall)
+    return SweepOutcome(sweep, out, status, rows, agg, files, skipped, wall, lost, note)
 
 
 def progress_printer(stream=None) -> Callable[[int, int, Counter], None]:

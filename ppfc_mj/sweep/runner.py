@@ -7,8 +7,8 @@ writes the rows (:mod:`ppfc_mj.sweep.store`).
 
 The verdict class of a row (:func:`verdict_class`), first match wins:
 
-- ``error``: the sample was invalid (e.g. a normal draw below a key's bound), the run failed with
-  an internal error, or the worker died on it twice; ``message`` says which;
+- ``error``: the sample was invalid (e.g. a normal draw below a key's bound) or the run failed
+  with an internal error; ``message`` says which;
 - ``timeout``: the run took longer than the sweep's ``timeout`` (wall clock, checked about every
   1 % of the run);
 - ``diverged``: the simulation diverged;
@@ -17,6 +17,13 @@ The verdict class of a row (:func:`verdict_class`), first match wins:
   (:func:`ppfc_mj.analysis.verdict.separation_lost`);
 - ``breach``: the distances kept, but a funnel breach (the prescribed performance was lost);
 - ``safe``: completed, and none of the above.
+
+A run the infrastructure could not fly (its worker process died, its Ray node was lost, the
+executor failed around it) has no verdict: it is flown again, up to :data:`ATTEMPTS` times in
+all, and one that still could not be flown is a *lost* record (:func:`lost_row`, verdict
+``lost``), never a row: the store keeps it apart from the rows, out of every aggregate, listed
+in ``sweep.json``, and ``--resume`` flies it (:func:`is_lost` also recognizes the
+``worker_died`` rows that older versions wrote as results).
 
 Test hook (documented in docs/sweeps.md): when the environment variable
 ``PPFC_MJ_SWEEP_TEST_KILL`` of the process that starts the sweep holds ``K`` or ``K@A``
@@ -52,6 +59,11 @@ __all__ = [
     "fly",
     "row_of",
     "failed_row",
+    "lost_row",
+    "is_lost",
+    "ATTEMPTS",
+    "LOST",
+    "LOST_STATUSES",
     "run_item",
     "run_chunk",
     "warm_up",
@@ -60,6 +72,12 @@ __all__ = [
 ]
 
 VERDICTS = ("safe", "unsafe", "breach", "diverged", "error", "timeout")
+LOST = "lost"  # the verdict of a run the infrastructure could not fly: never a row
+LOST_STATUSES = ("worker_died", "node_died", "executor_failed")
+"""The statuses of a lost run: its worker process died, its Ray node was lost, the executor
+failed (the run itself may be fine)."""
+ATTEMPTS = 3
+"""How many times a run whose worker or node is lost is flown before it is given up as lost."""
 DECIDED = ("safe", "unsafe", "breach", "diverged")  # the rows a safe fraction counts
 KILL_HOOK = "PPFC_MJ_SWEEP_TEST_KILL"
 HEAD = (("status", "string"), ("verdict", "string"), ("message", "string"),
@@ -163,6 +181,19 @@ def failed_row(item: Item, verdict: str, message: str, run_wall_s: float | None 
            "attempts": item.attempt, **{name: None for name, _ in METRICS}}  # fmt: skip
     row.update(run_wall_s=run_wall_s, worker=_worker())
     return row
+
+
+def lost_row(item: Item, status: str, message: str) -> dict[str, Any]:
+    """The record of a run the infrastructure could not fly (``status`` one of
+    :data:`LOST_STATUSES`): verdict ``lost``, kept apart from the rows by the store."""
+    assert status in LOST_STATUSES, status
+    return failed_row(item, LOST, message, status=status)
+
+
+def is_lost(row: dict[str, Any]) -> bool:
+    """Whether ``row`` records a lost run rather than a result (``worker_died`` rows of older
+    versions included)."""
+    return row.get("verdict") == LOST or row.get("status") in LOST_STATUSES
 
 
 def _head(item: Item) -> dict[str, Any]:

@@ -6,6 +6,13 @@ scenario as it runs); ``DIR/shards/part-*.parquet`` are written as rows finish (
 renamed when complete, so a crash loses only the runs in flight); :meth:`Store.merge` writes
 ``DIR/runs.parquet`` (sorted by sample, then controller; its metadata says whether the sweep
 completed and, if not, why it stopped) and removes the shards it holds.
+
+Lost runs (:func:`ppfc_mj.sweep.runner.is_lost`: the infrastructure could not fly them) are never
+rows: :meth:`Store.add` keeps them apart (:attr:`Store.lost`), a later real row of the same run
+replaces them, :meth:`Store.finished` does not count them (``--resume`` flies them again; so too
+the ``worker_died`` rows of older versions, which :meth:`Store.merge` drops). A write that fails
+(a full disk, a folder gone) raises :class:`~ppfc_mj.outputs.OutputError` and leaves no partial
+shard: only complete, renamed shards are ever read back.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ppfc_mj.outputs import OutputError, write_json_atomic
-from ppfc_mj.sweep.runner import HEAD, METRICS
+from ppfc_mj.sweep.runner import HEAD, METRICS, is_lost
 from ppfc_mj.sweep.spec import Sweep, ValueColumn
 
 __all__ = ["Store", "arrow_schema", "flatten", "SWEEP_FILES", "RUNS_FILE", "META_KEY"]
@@ -72,6 +79,7 @@ class Store:
         self.schema = arrow_schema(sweep)
         self.shards = self.out / SHARDS
         self._n = 0
+        self.lost: dict[tuple[int, str], dict[str, Any]] = {}  # lost runs, by key, not rows
         self._prepare(resume, force)
 
     def _prepare(self, resume: bool, force: bool) -> None:
@@ -120,20 +128,32 @@ class Store:
         """The (sample, controller) rows already written (runs.parquet and shards)."""
         keys = set()
         for t in self._tables():
-            keys.update(zip(t.column("sample").to_pylist(), t.column("controller").to_pylist(),
-                            strict=True))  # fmt: skip
+            for sample, controller, status, verdict in zip(
+                *(t.column(c).to_pylist() for c in ("sample", "controller", "status", "verdict")),
+                strict=True,
+            ):
+                if not is_lost({"status": status, "verdict": verdict}):
+                    keys.add((sample, controller))
         return keys
 
     def add(self, rows: list[dict[str, Any]]) -> None:
-        """Write finished rows as one shard, at once."""
+        """Write finished rows as one shard, at once; lost runs are kept apart (not rows).
+
+        Raises:
+            OutputError: the shard cannot be written (no partial shard is left).
+        """
+        for r in rows:
+            if is_lost(r):
+                self.lost[(r["sample"], r["controller"])] = r
+        rows = [r for r in rows if not is_lost(r)]
         if not rows:
             return
+        for r in rows:
+            self.lost.pop((r["sample"], r["controller"]), None)
         table = pa.Table.from_pylist([flatten(r, self.sweep) for r in rows], schema=self.schema)
         self._n += 1
         name = f"part-{time.time_ns():020d}-{os.getpid()}-{self._n:06d}.parquet"
-        tmp = self.shards / f".{name}.tmp"
-        pq.write_table(table, tmp)
-        os.replace(tmp, self.shards / name)
+        _write_parquet(table, self.shards / name)
 
     def merge(self, status: str, note: str = "") -> pa.Table:
         """runs.parquet from every row written (one per key, sorted); the shards it holds are
@@ -143,7 +163,13 @@ class Store:
         tables = self._tables()
         table = pa.concat_tables(tables) if tables else self.schema.empty_table()
         rows, seen = [], set()
-        for r in table.to_pylist():
+        every = table.to_pylist()
+        real = {(r["sample"], r["controller"]) for r in every if not is_lost(r)}
+        for r in every:
+            if is_lost(r):  # an older version's worker_died row: not a result
+                if (r["sample"], r["controller"]) not in real:
+                    self.lost.setdefault((r["sample"], r["controller"]), r)
+                continue
             if (r["sample"], r["controller"]) not in seen:
                 seen.add((r["sample"], r["controller"]))
                 rows.append(r)
@@ -151,15 +177,28 @@ class Store:
         rows.sort(key=lambda r: (r["sample"], order.get(r["controller"], len(order))))
         expected = self.sweep.config.samples * len(self.sweep.controllers)
         meta = {"status": status, "note": note, "rows": len(rows), "expected_rows": expected,
-                "fingerprint": self.sweep.fingerprint}  # fmt: skip
+                "lost_runs": len(self.lost), "fingerprint": self.sweep.fingerprint}  # fmt: skip
         merged = pa.Table.from_pylist(rows, schema=self.schema)
         merged = merged.replace_schema_metadata({META_KEY: json.dumps(meta).encode()})
-        tmp = self.out / f".{RUNS_FILE}.tmp"
-        pq.write_table(merged, tmp)
-        os.replace(tmp, self.out / RUNS_FILE)
+        _write_parquet(merged, self.out / RUNS_FILE)
         for p in shards:
             p.unlink(missing_ok=True)
         return merged
+
+
+def _write_parquet(table: pa.Table, path: Path) -> None:
+    """``table`` to ``.NAME.tmp`` beside ``path``, renamed over it once complete.
+
+    Raises:
+        OutputError: it cannot be written (a full disk, a folder gone); no temporary is left.
+    """
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
 
 
 def _read_json(path: Path) -> dict[str, Any]:
