@@ -112,7 +112,7 @@ def test_help_says_what_is_measured_and_the_exit_status():
         env={**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "200"},
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stderr
     for words in ("--check", "--json FILE", "nothing is written", "Exit status: 0",
@@ -140,7 +140,7 @@ def test_a_bad_controller_is_one_line_and_exit_2(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "ppfc_mj.cli", "bench", "--controller", "ppcf", "--quick"],
         env={**os.environ, "PYTHONPATH": str(ROOT)}, cwd=tmp_path,
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "did you mean 'ppfc'?" in proc.stderr

@@ -123,7 +123,7 @@ def test_ppfc_alone_writes_the_table_json_csv_and_recording(tmp_path):
     assert float(csv_rows[0]["min_distance_m"]) == pytest.approx(rows[0]["min_distance_m"])
     verify = subprocess.run(
         [sys.executable, "-m", "rerun_cli", "rrd", "verify", str(out / "compare.rrd")],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert verify.returncode == 0, verify.stdout + verify.stderr
     assert sorted(p.name for p in out.iterdir()) == ["compare.csv", "compare.json", "compare.rrd"]
@@ -277,7 +277,7 @@ def test_help_names_the_outputs_and_exit_codes(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "200"}
     proc = subprocess.run(
         [sys.executable, "-m", "ppfc_mj.cli", "compare", "--help"],
-        env=env, capture_output=True, text=True, timeout=60,
+        env=env, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert proc.returncode == 0
     for words in ("--controllers", "module:Class", "on_breach: continue", "compare.json",

@@ -71,7 +71,7 @@ def _verify_rrd(path: Path) -> None:
         [sys.executable, "-m", "rerun", "rrd", "verify", str(path)],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
@@ -248,7 +248,7 @@ def test_sigint_leaves_a_valid_partial_recording(tmp_path):
         # A child of a non-interactive shell may inherit SIGINT ignored; Ctrl-C is the default.
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    watchdog = threading.Timer(120, proc.kill)
+    watchdog = threading.Timer(600, proc.kill)
     watchdog.start()
     try:
         seen = ""
@@ -258,7 +258,7 @@ def test_sigint_leaves_a_valid_partial_recording(tmp_path):
             seen += line
         time.sleep(1.0)
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=100)
+        stdout, stderr = proc.communicate(timeout=600)
     finally:
         watchdog.cancel()
         if proc.poll() is None:

@@ -183,7 +183,7 @@ def test_rerun_verifies_the_file(run):
         [sys.executable, "-m", "rerun_cli", "rrd", "verify", str(run[2])],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
 

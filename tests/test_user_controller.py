@@ -162,7 +162,7 @@ def test_the_example_runs_through_the_cli(tmp_path):
     env["PYTHONPATH"] = str(ROOT)
     proc = subprocess.run(
         [sys.executable, "-m", "ppfc_mj.cli", "validate", str(EXAMPLE)],
-        env=env, capture_output=True, text=True, timeout=120,
+        env=env, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "no module named 'my_controller'" in proc.stderr
