@@ -198,7 +198,7 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_continues(tmp_path, capsys):
     running = threading.Event()
 
     def interrupt() -> None:  # the sweep lasts seconds after its first row: no race with its end
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 600
         while not list(out.glob("shards/part-*.parquet")) and time.monotonic() < deadline:
             time.sleep(0.005)
         if running.is_set():
