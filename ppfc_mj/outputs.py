@@ -32,6 +32,7 @@ __all__ = [
     "OutLock",
     "LOCK_FILE",
     "lock_out_dir",
+    "refuse_in_use",
     "release_out_dirs",
     "prepare_out_dir",
     "holds_run",
@@ -142,10 +143,7 @@ def lock_out_dir(out: Path) -> OutLock:
             os.close(fd)
             if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
                 raise OutputError(f"{out}: cannot lock the output folder: {exc.strerror}") from None
-            raise OutputError(
-                f"{out}: in use by another ppfc-mj process ({owner or 'owner unknown'}); wait "
-                "for it to end, or choose another --out"
-            ) from None
+            raise OutputError(_in_use(out, owner)) from None
         try:
             same = os.path.samestat(os.fstat(fd), os.stat(path))
         except OSError:
@@ -194,17 +192,55 @@ def prepare_out_dir(out: Path, force: bool) -> None:
         OutputError: an earlier run's outputs (without ``force``), another process writing
             there, a folder that cannot be created or written.
     """
-    lock = lock_out_dir(out)  # first: a folder another process is writing is "in use"
+    _refuse(out, force)  # before the lock: a refusal touches nothing, not even the mtime
+    lock = lock_out_dir(out)
+    try:
+        _refuse(out, force)  # once held, again: another process may have written meanwhile
+        if not os.access(out, os.W_OK):
+            raise OutputError(f"{out}: the output folder is not writable")
+    except OutputError:
+        lock.__exit__()
+        raise
+
+
+def _refuse(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a directory")
+    refuse_in_use(out)
     existing = holds_run(out)
     if existing and not force:
-        lock.__exit__()
         raise OutputError(
             f"{out}: already holds an earlier run ({', '.join(existing)}); "
             "choose another --out or pass --force to overwrite"
         )
-    if not os.access(out, os.W_OK):
-        lock.__exit__()
-        raise OutputError(f"{out}: the output folder is not writable")
+
+
+def refuse_in_use(out: Path) -> None:
+    """Raise the "in use" :class:`OutputError` when another process holds ``out``; change
+    nothing (no file made, none locked for longer than the look).
+
+    Raises:
+        OutputError: another process holds ``out`` (its owner named).
+    """
+    held = _HELD.get(str(Path(out).resolve()))
+    if held is not None and held.fd >= 0:
+        return
+    try:
+        fd = os.open(Path(out) / LOCK_FILE, os.O_RDONLY)
+    except OSError:
+        return  # no lock file: free
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:
+        owner = _read_owner(fd)
+        raise OutputError(_in_use(out, owner)) from None
+    finally:
+        os.close(fd)
+
+
+def _in_use(out: Path, owner: str) -> str:
+    return (f"{out}: in use by another ppfc-mj process ({owner or 'owner unknown'}); wait for "
+            "it to end, or choose another --out")  # fmt: skip
 
 
 def default_out_dir(base: Path, stem: str) -> Path:

@@ -43,7 +43,7 @@ def test_a_second_process_is_refused_and_a_killed_ones_lock_is_taken_over(tmp_pa
     )  # fmt: skip
     try:
         deadline = time.monotonic() + 300
-        while not (out / LOCK_FILE).exists() and time.monotonic() < deadline:
+        while not (out / "scenario.yaml").exists() and time.monotonic() < deadline:  # flying
             assert owner.poll() is None, owner.stderr.read()
             time.sleep(0.05)
         assert f"pid {owner.pid} " in (out / LOCK_FILE).read_text()
@@ -122,9 +122,9 @@ def test_a_disk_that_fills_during_the_recording(small_disk, monkeypatch, capsys)
     writer hits ENOSPC. One line, exit 2; the summary written before it intact; no cut
     recording under any name."""
     monkeypatch.setattr("ppfc_mj.sim.budget.free_disk", lambda path: None)  # unknown: passes
-    _fill(small_disk, 300 << 10)
+    _fill(small_disk, 160 << 10)  # the summary fits, the recording (~0.6 MiB) does not
     out = small_disk / "run"
-    assert main(["run", str(PAPER_SAFE), "--duration", "4", "--quiet", "--out", str(out)]) == 2
+    assert main(["run", str(PAPER_SAFE), "--duration", "2", "--quiet", "--out", str(out)]) == 2
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("ppfc-mj")]
     assert len(err) == 1 and "recording.rrd: cannot write the recording" in err[0]
     assert "no space left" in err[0] and "written: " in err[0]

@@ -219,7 +219,7 @@ def check_fits(spec: RunSpec, est: Estimate, limit: int, limit_name: str) -> Non
     )
 
 
-DISK_MARGIN = 4 * MiB  # summary.json, scenario.yaml, error.txt: well under this
+DISK_MARGIN = 256 << 10  # summary.json, scenario.yaml, error.txt: tens of KiB together
 
 
 def free_disk(path: Path) -> int | None:

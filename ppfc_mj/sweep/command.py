@@ -77,19 +77,22 @@ def run_from_args(args: argparse.Namespace) -> int:
         return 2
     sweep = read_sweep(args.sweep)
     out = args.out or Path("runs") / f"sweep-{sweep.name}"
-    for note in sweep.notes:
-        print(f"ppfc-mj sweep: {note}", file=sys.stderr)
     where = {"serial": "this process", "local": f"{args.workers or os.cpu_count()} workers",
              "threads": f"{args.workers or os.cpu_count()} threads of this process",
              "ray": f"Ray at {args.address}" if args.address else
              f"a local Ray of {args.workers or os.cpu_count()} CPUs"}[args.executor]  # fmt: skip
-    print(
-        f"ppfc-mj sweep: {sweep.name}: {sweep.config.samples} samples x "
-        f"{len(sweep.controllers)} controller(s) ({', '.join(sweep.controllers)}) on "
-        f"{args.executor} ({where}) into {out}",
-        file=sys.stderr,
-        flush=True,
-    )
+
+    def announce() -> None:  # once the inputs and the folder are checked: bad input is one line
+        for note in sweep.notes:
+            print(f"ppfc-mj sweep: {note}", file=sys.stderr)
+        print(
+            f"ppfc-mj sweep: {sweep.name}: {sweep.config.samples} samples x "
+            f"{len(sweep.controllers)} controller(s) ({', '.join(sweep.controllers)}) on "
+            f"{args.executor} ({where}) into {out}",
+            file=sys.stderr,
+            flush=True,
+        )
+
     try:
         outcome = run_sweep(
             sweep,
@@ -101,6 +104,7 @@ def run_from_args(args: argparse.Namespace) -> int:
             force=args.force,
             plots=not args.no_plots,
             on_progress=progress_printer(),
+            on_start=announce,
         )
     except SweepInterrupted as exc:
         print(f"ppfc-mj sweep: {exc}", file=sys.stderr)

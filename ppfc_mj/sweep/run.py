@@ -68,6 +68,7 @@ def run_sweep(
     force: bool = False,
     plots: bool = True,
     on_progress: Callable[[int, int, Counter], None] | None = None,
+    on_start: Callable[[], None] | None = None,
 ) -> SweepOutcome:
     """Run a sweep into ``out``; Ctrl-C keeps the rows finished and writes a partial
     ``runs.parquet`` and ``sweep.json`` (status ``interrupted``), then raises
@@ -79,6 +80,8 @@ def run_sweep(
         workers: pool size, or the CPUs of a local Ray (default: every core).
         address: a Ray cluster's address (``ray`` only; default: a local Ray).
         on_progress: ``on_progress(done, total, verdict_counts)`` as rows come in.
+        on_start: called once every input is checked and the folder is ready, before the
+            first run (``ppfc-mj sweep`` announces the sweep there: a bad input stays one line).
 
     Raises:
         ScenarioError: a bad sweep file or base scenario (before any run).
@@ -100,17 +103,21 @@ def run_sweep(
     out = Path(out)
     from ppfc_mj.outputs import lock_out_dir
 
+    Store.check(out, sweep, resume=resume, force=force)  # a refusal touches nothing
     with lock_out_dir(out):  # one writer in the folder, from the first file to the last
         return _sweep_in(sweep, out, executor, workers, address, resume, force, plots,
-                         on_progress)  # fmt: skip
+                         on_progress, on_start)  # fmt: skip
 
 
 def _sweep_in(sweep: Sweep, out: Path, executor: str, workers: int | None, address: str | None,
               resume: bool, force: bool, plots: bool,
-              on_progress: Callable[[int, int, Counter], None] | None) -> SweepOutcome:  # fmt: skip
-    from ppfc_mj.sweep.runner import is_lost
+              on_progress: Callable[[int, int, Counter], None] | None,
+              on_start: Callable[[], None] | None) -> SweepOutcome:  # fmt: skip
+    from ppfc_mj.sweep.runner import is_lost, lost_row
 
     store = Store(out, sweep, resume=resume, force=force)
+    if on_start is not None:
+        on_start()
     done = store.finished() if resume else set()
     items = [i for i in sweep.items() if i.key not in done]
     total = sweep.config.samples * len(sweep.controllers)
@@ -137,6 +144,9 @@ def _sweep_in(sweep: Sweep, out: Path, executor: str, workers: int | None, addre
         raise SweepInterrupted(outcome, note) from None
     except SweepExecutorError as exc:  # the executor failed part-way: the rows so far count
         failure = str(exc)
+        flown = store.finished()
+        store.add([lost_row(i, "executor_failed", failure) for i in items
+                   if i.key not in flown and i.key not in store.lost])  # fmt: skip
     except OutputError as exc:  # a full disk: no merge (it would not fit either); shards kept
         raise OutputError(
             f"{exc}; the {finished[0] - len(done)} rows written before are kept in "

@@ -82,16 +82,25 @@ class Store:
         self.lost: dict[tuple[int, str], dict[str, Any]] = {}  # lost runs, by key, not rows
         self._prepare(resume, force)
 
-    def _prepare(self, resume: bool, force: bool) -> None:
-        out = self.out
+    @staticmethod
+    def check(out: Path, sweep: Sweep, *, resume: bool = False, force: bool = False) -> list[str]:
+        """What ``out`` holds of a sweep; raise when it may not be used (touches nothing).
+
+        Raises:
+            OutputError: not a folder, another process writing there, another sweep (with
+                ``resume``), a sweep without ``resume`` or ``force``.
+        """
+        from ppfc_mj.outputs import refuse_in_use
+
         if out.exists() and not out.is_dir():
             raise OutputError(f"{out}: exists and is not a directory")
+        refuse_in_use(out)
         held = [n for n in SWEEP_FILES if (out / n).exists()] + sorted(
             p.name for p in out.glob("worst_*.yaml")
         )
         if held and resume:
             manifest = _read_json(out / MANIFEST)
-            if manifest.get("fingerprint") != self.sweep.fingerprint:
+            if manifest.get("fingerprint") != sweep.fingerprint:
                 raise OutputError(
                     f"{out}: holds another sweep (or the sweep file or its base scenario "
                     "changed since); choose another --out, or --force to start over"
@@ -101,7 +110,12 @@ class Store:
                 f"{out}: already holds a sweep ({', '.join(held)}); --resume continues it, "
                 "--force starts over, or choose another --out"
             )
-        elif held:
+        return held
+
+    def _prepare(self, resume: bool, force: bool) -> None:
+        out = self.out
+        held = self.check(out, self.sweep, resume=resume, force=force)
+        if held and not resume:
             for name in held:
                 path = out / name
                 shutil.rmtree(path) if path.is_dir() else path.unlink()
