@@ -191,7 +191,7 @@ def snapshot(folder: Path) -> dict[str, Any]:
     return out
 
 
-def cli(args: list[str], cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
+def cli(args: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run(
         [sys.executable, "-m", "ppfc_mj.cli", *args],
@@ -290,10 +290,137 @@ def test_usage_errors_are_one_line_exit_2(args, fragment, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.run(
         [sys.executable, "-m", "ppfc_mj.cli", *args],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert fragment in lines[0] and "Traceback" not in proc.stderr
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+# --- the other commands' files and flags: sweep, compare, claims --------------------------------
+SAFE = ROOT / "scenarios" / "paper_safe.yaml"
+VARY = "vary:\n  funnel.rho0: {uniform: [2.7, 3.0]}\n"
+
+
+def _sweep_text(body: str) -> Callable[[Path], None]:
+    def build(tmp: Path) -> None:
+        (tmp / "s.yaml").write_text(f"base: {SAFE}\n{body}", encoding="utf-8")
+
+    return build
+
+
+def _held(name: str, content: str = "{}") -> Callable[[Path], None]:
+    """``tmp/held/NAME``: a folder that holds an earlier result (and a good sweep file)."""
+
+    def build(tmp: Path) -> None:
+        (tmp / "held").mkdir()
+        (tmp / "held" / name).write_text(content, encoding="utf-8")
+        _sweep_text(f"samples: 2\ncontrollers: [ppfc]\n{VARY}")(tmp)
+
+    return build
+
+
+GOOD_SWEEP = _sweep_text(f"samples: 2\ncontrollers: [ppfc]\n{VARY}")
+
+
+@dataclass(frozen=True)
+class ToolCase:
+    id: str
+    argv: tuple[str, ...]  # "{tmp}" is the case's scratch folder
+    build: Callable[[Path], None]
+    fragment: str  # in the one line, after "ppfc-mj: error: "
+
+
+# fmt: off
+TOOL_CASES = [
+    ToolCase("sweep_missing_file", ("sweep", "{tmp}/none.yaml"), lambda tmp: None,
+             "{tmp}/none.yaml: no such file"),
+    ToolCase("sweep_yaml_syntax", ("sweep", "{tmp}/s.yaml"), _sweep_text("samples: [2\n"),
+             "{tmp}/s.yaml: YAML syntax error at line"),
+    ToolCase("sweep_vary_unknown_key", ("sweep", "{tmp}/s.yaml"),
+             _sweep_text("samples: 2\nvary:\n  funnel.rh0: {uniform: [2.7, 3.0]}\n"),
+             "{tmp}/s.yaml: vary.funnel.rh0: unknown key 'rh0'; did you mean 'rho0'?"),
+    ToolCase("sweep_uniform_reversed", ("sweep", "{tmp}/s.yaml"),
+             _sweep_text("samples: 2\nvary:\n  funnel.rho0: {uniform: [3.0, 2.7]}\n"),
+             "{tmp}/s.yaml: vary.funnel.rho0: uniform: [low, high] needs low <= high"),
+    ToolCase("sweep_samples_zero", ("sweep", "{tmp}/s.yaml"), _sweep_text(f"samples: 0\n{VARY}"),
+             "{tmp}/s.yaml: samples: Input should be greater than or equal to 1"),
+    ToolCase("sweep_unknown_controller", ("sweep", "{tmp}/s.yaml"),
+             _sweep_text(f"samples: 2\ncontrollers: [ppcf]\n{VARY}"),
+             "{tmp}/s.yaml: controllers[0]: unknown controller kind 'ppcf'"),
+    ToolCase("sweep_base_missing", ("sweep", "{tmp}/s.yaml"),
+             lambda tmp: (tmp / "s.yaml").write_text(f"base: none.yaml\nsamples: 2\n{VARY}"),
+             "{tmp}/s.yaml: base: no such scenario file"),
+    ToolCase("sweep_workers_zero", ("sweep", "{tmp}/s.yaml", "--workers", "0"), GOOD_SWEEP,
+             "--workers: must be >= 1 (got 0)"),
+    ToolCase("sweep_address_without_ray", ("sweep", "{tmp}/s.yaml", "--address", "auto"),
+             GOOD_SWEEP, "--address needs --executor ray"),
+    ToolCase("sweep_out_is_a_file", ("sweep", "{tmp}/s.yaml", "--out", "{tmp}/s.yaml"),
+             GOOD_SWEEP, "{tmp}/s.yaml: exists and is not a directory"),
+    ToolCase("sweep_out_holds_a_sweep", ("sweep", "{tmp}/s.yaml", "--out", "{tmp}/held"),
+             _held("manifest.json", '{"fingerprint": "another"}'),
+             "{tmp}/held: already holds a sweep (manifest.json); --resume continues it"),
+    ToolCase("sweep_resume_another_sweep",
+             ("sweep", "{tmp}/s.yaml", "--out", "{tmp}/held", "--resume"),
+             _held("manifest.json", '{"fingerprint": "another"}'),
+             "{tmp}/held: holds another sweep"),
+    ToolCase("compare_unknown_controller",
+             ("compare", str(SAFE), "--controllers", "ppcf", "--out", "{tmp}/c"), lambda tmp: None,
+             "--controllers: unknown kind 'ppcf'; did you mean 'ppfc'?"),
+    ToolCase("compare_out_holds_a_compare",
+             ("compare", str(SAFE), "--controllers", "ppfc", "--out", "{tmp}/held"),
+             _held("compare.json"), "{tmp}/held: already holds an earlier run (compare.json)"),
+    ToolCase("compare_duration_nan",
+             ("compare", str(SAFE), "--controllers", "ppfc", "--duration", "nan"),
+             lambda tmp: None, f"{SAFE}: duration: must be a finite value"),
+    ToolCase("compare_set_unknown_key",
+             ("compare", str(SAFE), "--controllers", "ppfc", "--set", "funnel.rh0=3"),
+             lambda tmp: None, f"{SAFE}: funnel.rh0: unknown key 'rh0'; did you mean 'rho0'?"),
+    ToolCase("compare_bad_scenario", ("compare", "{tmp}/bad.yaml", "--controllers", "ppfc"),
+             lambda tmp: edited(("platform.mass", 0))(tmp),
+             "{tmp}/bad.yaml: platform.mass: must be a finite value > 0"),
+    ToolCase("claims_out_holds_claims", ("claims", "--out", "{tmp}/held"), _held("claims.json"),
+             "{tmp}/held: already holds an earlier run (claims.json)"),
+]
+# fmt: on
+
+
+@pytest.fixture(scope="module")
+def tool_outcomes(request, tmp_path_factory) -> dict[str, tuple[Path, Any, Any, Any]]:
+    """Every selected tool case's command, all at once: (scratch, before, process, after)."""
+    selected = {
+        item.callspec.id
+        for item in request.session.items
+        if item.module is request.module and hasattr(item, "callspec")
+    }
+    todo = []
+    for c in TOOL_CASES:
+        if c.id in selected:
+            tmp = tmp_path_factory.mktemp(c.id)
+            c.build(tmp)
+            todo.append((c, tmp, snapshot(tmp)))
+
+    def go(job):
+        c, tmp, before = job
+        proc = cli([a.replace("{tmp}", str(tmp)) for a in c.argv], cwd=tmp)
+        return c.id, (tmp, before, proc, snapshot(tmp))
+
+    with ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 2)) as pool:
+        return dict(pool.map(go, todo))
+
+
+@pytest.mark.parametrize("case", TOOL_CASES, ids=[c.id for c in TOOL_CASES])
+def test_bad_input_of_the_other_commands(case: ToolCase, tool_outcomes):
+    """One line ``ppfc-mj: error: ...`` naming the file (and key) or the flag, exit 2, no
+    traceback, and the scratch folder exactly as it was (no output folder made, the earlier
+    result, the lock file not left, not even a folder's mtime changed)."""
+    tmp, before, proc, after = tool_outcomes[case.id]
+    context = f"stdout={proc.stdout!r}\nstderr={proc.stderr!r}"
+    assert proc.returncode == 2, context
+    assert "Traceback" not in proc.stderr + proc.stdout, context
+    (line,) = proc.stderr.splitlines()
+    assert line.startswith("ppfc-mj: error: "), context
+    assert case.fragment.replace("{tmp}", str(tmp)) in line, context
+    assert after == before and not (tmp / "runs").exists()
