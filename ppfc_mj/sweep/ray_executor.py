@@ -83,6 +83,11 @@ def run_ray(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_ro
     try:
         while not done:
             try:
+                if not receive.poll(1.0):
+                    if child.is_alive():
+                        continue
+                    if not receive.poll(0):  # it ended without saying so: it was killed
+                        break
                 kind, payload = receive.recv()
             except (EOFError, OSError):  # the driver ended without saying so: it was killed
                 break
@@ -115,6 +120,8 @@ def _reap(child: multiprocessing.process.BaseProcess) -> None:
     if child.is_alive():
         child.kill()
         child.join(10)
+    if child.exitcode == 0:  # it shut its Ray down itself
+        return
     try:
         os.killpg(child.pid, signal.SIGKILL)
     except (ProcessLookupError, PermissionError, TypeError):
