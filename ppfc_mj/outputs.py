@@ -106,10 +106,11 @@ def _owner_line() -> str:
     return f"pid {os.getpid()} on {socket.gethostname()}, {command[:200]}, since {started}"
 
 
-def lock_out_dir(out: Path) -> OutLock:
+def lock_out_dir(out: Path, *, nest: bool = True) -> OutLock:
     """Hold ``out`` (created if missing) for this process: refused while another process holds
     it, a stale lock of a killed process taken over (see the module docstring). Taking a folder
-    this process already holds again is allowed (the outermost ``with`` releases it).
+    this process already holds again is allowed (the outermost ``with`` releases it; with
+    ``nest=False`` it is only looked up, which is how :func:`prepare_out_dir` holds a folder).
 
     Usage, for a command that writes into a folder of its own::
 
@@ -128,7 +129,7 @@ def lock_out_dir(out: Path) -> OutLock:
         raise OutputError(f"{out}: cannot create the output folder: {exc.strerror}") from None
     held = _HELD.get(str(out.resolve()))
     if held is not None and held.fd >= 0:
-        held._depth += 1
+        held._depth += 1 if nest else 0
         return held
     path = out / LOCK_FILE
     for _ in range(10):  # another process may remove the file between our open and our flock
@@ -186,20 +187,23 @@ atexit.register(release_out_dirs)
 
 def prepare_out_dir(out: Path, force: bool) -> None:
     """Create ``out`` and hold it (:func:`lock_out_dir`, until :func:`release_out_dirs` or the
-    process exits); refuse when it already holds a run's outputs unless ``force``.
+    process exits, or within a ``with lock_out_dir(out)`` until its end); refuse when it already
+    holds a run's outputs unless ``force``.
 
     Raises:
         OutputError: an earlier run's outputs (without ``force``), another process writing
             there, a folder that cannot be created or written.
     """
     _refuse(out, force)  # before the lock: a refusal touches nothing, not even the mtime
-    lock = lock_out_dir(out)
+    held = str(out.resolve()) in _HELD
+    lock = lock_out_dir(out, nest=False)
     try:
         _refuse(out, force)  # once held, again: another process may have written meanwhile
         if not os.access(out, os.W_OK):
             raise OutputError(f"{out}: the output folder is not writable")
     except OutputError:
-        lock.__exit__()
+        if not held:
+            lock.release()
         raise
 
 

@@ -34,7 +34,7 @@ from ppfc_mj.env.actions import ActionLaw, InnerLoop, action_law
 from ppfc_mj.env.observe import Observer
 from ppfc_mj.env.reward import FormationReward, RewardFn
 from ppfc_mj.errors import PpfcError
-from ppfc_mj.outputs import prepare_out_dir, write_json_atomic
+from ppfc_mj.outputs import lock_out_dir, prepare_out_dir, write_json_atomic
 from ppfc_mj.scenario import Scenario, read_scenario
 from ppfc_mj.sim.loop import ClosedLoop
 from ppfc_mj.sim.numpy_step import NumpyStep
@@ -320,12 +320,13 @@ class EnvCore:
         """Write the episode's ``summary.json`` and (``record``) ``recording.rrd`` into
         ``out`` as ``ppfc-mj run`` does; refuses a folder holding a run unless ``force``."""
         out = Path(out)
-        prepare_out_dir(out, force)
-        result = self.result()
-        written = [out / "summary.json"]
-        write_json_atomic(written[0], result.summary)
-        if record:
-            from ppfc_mj.record import write_recording
+        with lock_out_dir(out):  # held while it writes, released after (ppfc_mj.outputs)
+            prepare_out_dir(out, force)
+            result = self.result()
+            written = [out / "summary.json"]
+            write_json_atomic(written[0], result.summary)
+            if record:
+                from ppfc_mj.record import write_recording
 
-            written.append(write_recording(result, out / "recording.rrd", result.summary))
+                written.append(write_recording(result, out / "recording.rrd", result.summary))
         return written
