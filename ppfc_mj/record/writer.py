@@ -41,7 +41,9 @@ per entity by Rerun itself (:mod:`ppfc_mj.record.columns`), instead of one ``log
 ``send_columns`` call per entity and component with Rerun's per-call Python conversions. The
 blueprint goes first (a viewer streaming the file applies it from the start), then the data in
 groups, each sent as soon as it is built so that Rerun's writer thread encodes one group while
-Python builds the next. The file is written to ``NAME.tmp`` and renamed over ``NAME`` only once
+Python builds the next; before a group is sent, the one before it is flushed to the file, so
+that at most two groups are in memory (a long flight's recording is written group by group, not
+queued whole). The file is written to ``NAME.tmp`` and renamed over ``NAME`` only once
 complete: Rerun's writer thread only logs its own write errors (a full disk: "No space left on
 device" on stderr, the file cut short), so the file is checked before the rename: it must end
 with the RRD footer Rerun writes last (:func:`rrd_complete`); one that does not raises
@@ -163,10 +165,15 @@ def save_rrd(
             raise RecordingError(f"{path}: cannot write the recording: {_why_cut(tmp)}")
         os.replace(tmp, path)
     except BaseException as exc:
+        why = _why_cut(tmp) if isinstance(exc, Exception) else ""
         rec.disconnect()
         tmp.unlink(missing_ok=True)
+        if isinstance(exc, RecordingError):
+            raise
         if isinstance(exc, OSError):
             raise RecordingError(f"{path}: cannot write the recording: {exc}") from exc
+        if why.startswith("no space left"):  # Rerun's own error about its failed file sink
+            raise RecordingError(f"{path}: cannot write the recording: {why}") from exc
         raise
     return path
 
@@ -232,7 +239,9 @@ def _log_all(
     for lo in range(0, n, step):
         sets = group()
         log_drone_series(sets, result, range(lo, min(n, lo + step)))
-        rec.send_chunks(sets.chunks())
+        chunks = sets.chunks()
+        rec.flush()  # the group before is written: at most two groups in memory (long flights)
+        rec.send_chunks(chunks)
     sets = group()  # a small group last: little left to encode once Python is done
     log_distances(sets, result, summary, plan)
     rec.send_chunks(sets.chunks())
