@@ -22,6 +22,7 @@ __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_DIVERGED",
     "EXIT_INTERNAL",
+    "EXIT_INCOMPLETE",
     "EXIT_INTERRUPTED",
     "exit_code_epilog",
     "add_out",
@@ -33,16 +34,19 @@ __all__ = [
 ]
 
 EXIT_OK, EXIT_UNSAFE, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL = 0, 1, 2, 3, 4
-EXIT_INTERRUPTED = 130
+EXIT_INCOMPLETE, EXIT_INTERRUPTED = 5, 130
 
 EXIT_CODES: tuple[tuple[int, str], ...] = (
     (EXIT_OK, "done: the run completed and is safe; a measurement, a check or a file written"),
     (EXIT_UNSAFE, "a safety criterion failed (distance, contact, funnel breach); "
                   "bench --check: a speed target missed"),
     (EXIT_BAD_INPUT, "bad input: a file, key or argument (one line names it), an output that "
-                     "exists without --force, a run too big for the memory"),
+                     "exists without --force or that another ppfc-mj process is writing, a run "
+                     "too big for the memory or the free disk; a full disk during a run"),
     (EXIT_DIVERGED, "the simulation diverged (partial results written, reason stated)"),
     (EXIT_INTERNAL, "internal error, a bug: one line on stderr, the traceback in a file"),
+    (EXIT_INCOMPLETE, "incomplete: runs the infrastructure could not fly (a lost worker or "
+                      "node) are not results; the last line says how to --resume them"),
     (EXIT_INTERRUPTED, "interrupted (Ctrl-C): partial results written"),
 )  # fmt: skip
 """``(code, meaning)`` for every exit status of every command."""

@@ -41,8 +41,13 @@ per entity by Rerun itself (:mod:`ppfc_mj.record.columns`), instead of one ``log
 ``send_columns`` call per entity and component with Rerun's per-call Python conversions. The
 blueprint goes first (a viewer streaming the file applies it from the start), then the data in
 groups, each sent as soon as it is built so that Rerun's writer thread encodes one group while
-Python builds the next. The file is written to ``NAME.tmp`` and renamed over ``NAME`` only once
-complete.
+Python builds the next; before a group is sent, the one before it is flushed to the file, so
+that at most two groups are in memory (a long flight's recording is written group by group, not
+queued whole). The file is written to ``NAME.tmp`` and renamed over ``NAME`` only once
+complete: Rerun's writer thread only logs its own write errors (a full disk: "No space left on
+device" on stderr, the file cut short), so the file is checked before the rename: it must end
+with the RRD footer Rerun writes last (:func:`rrd_complete`); one that does not raises
+:class:`RecordingError` with the space left, and the cut file is removed.
 """
 
 from __future__ import annotations
@@ -50,6 +55,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
+import struct
 import uuid
 from collections.abc import Callable
 from pathlib import Path
@@ -81,6 +88,7 @@ __all__ = [
     "default_blueprint",
     "recording_id",
     "RecordingError",
+    "rrd_complete",
     "TIMELINE",
     "NEAR_FACTOR",
     "drone_path",
@@ -153,14 +161,55 @@ def save_rrd(
         rec.send_recording_name(title)
         send(rec)
         rec.disconnect()  # flushes everything to the file, then closes it
+        if not rrd_complete(tmp):
+            raise RecordingError(f"{path}: cannot write the recording: {_why_cut(tmp)}")
         os.replace(tmp, path)
     except BaseException as exc:
+        why = _why_cut(tmp) if isinstance(exc, Exception) else ""
         rec.disconnect()
         tmp.unlink(missing_ok=True)
+        if isinstance(exc, RecordingError):
+            raise
         if isinstance(exc, OSError):
             raise RecordingError(f"{path}: cannot write the recording: {exc}") from exc
+        if why.startswith("no space left"):  # Rerun's own error about its failed file sink
+            raise RecordingError(f"{path}: cannot write the recording: {why}") from exc
         raise
     return path
+
+
+_FOOTER = b"RRF2FOOT"  # what Rerun (0.41) writes last in an .rrd file: magic, then a u32 version
+_FOOTER_TAIL = 8 + 8 + 4 + len(_FOOTER) + 4  # footer offset u64, length u64, checksum, magic, u32
+
+
+def rrd_complete(path: Path) -> bool:
+    """Whether ``path`` is a whole ``.rrd`` file: it ends with Rerun's footer, whose offset and
+    length account for the file's size (a file cut by a full disk, or by a writer that stopped,
+    does not)."""
+    try:
+        n = os.path.getsize(path)
+        if n < _FOOTER_TAIL:
+            return False
+        with open(path, "rb") as f:
+            f.seek(n - _FOOTER_TAIL)
+            tail = f.read(_FOOTER_TAIL)
+    except OSError:
+        return False
+    offset, length = struct.unpack("<QQ", tail[:16])
+    return tail[20:28] == _FOOTER and offset + length + _FOOTER_TAIL == n
+
+
+def _why_cut(tmp: Path) -> str:
+    """Why Rerun's writer stopped short, in words (a full disk, else unknown)."""
+    try:
+        cut = os.path.getsize(tmp)
+        free = shutil.disk_usage(tmp.parent).free
+    except OSError:
+        return "the file was not written (the folder is not writable?)"
+    if free < (1 << 20):
+        return (f"no space left on the device ({free / (1 << 20):.1f} MiB free; the file was cut "
+                f"at {cut / (1 << 20):.1f} MiB and removed)")  # fmt: skip
+    return f"Rerun's writer stopped at {cut / (1 << 20):.1f} MiB (see its message above)"
 
 
 def _log_all(
@@ -190,7 +239,9 @@ def _log_all(
     for lo in range(0, n, step):
         sets = group()
         log_drone_series(sets, result, range(lo, min(n, lo + step)))
-        rec.send_chunks(sets.chunks())
+        chunks = sets.chunks()
+        rec.flush()  # the group before is written: at most two groups in memory (long flights)
+        rec.send_chunks(chunks)
     sets = group()  # a small group last: little left to encode once Python is done
     log_distances(sets, result, summary, plan)
     rec.send_chunks(sets.chunks())

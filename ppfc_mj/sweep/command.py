@@ -11,7 +11,7 @@ from ppfc_mj.arguments import add_flight, add_force, add_out, add_quiet
 
 __all__ = ["COMMAND", "HELP", "DESCRIPTION", "EPILOG", "add_arguments", "run_from_args"]
 
-EXIT_DONE, EXIT_INTERRUPTED = 0, 130
+EXIT_DONE, EXIT_INCOMPLETE, EXIT_INTERRUPTED = 0, 5, 130
 
 COMMAND = "sweep"
 HELP = "Monte-Carlo sweep: fly a scenario over many sampled variations; how often is it safe?"
@@ -28,8 +28,13 @@ DESCRIPTION = (
 EPILOG = (
     "Exit status: 0 when every row is written, whatever the verdicts (a measurement, not a "
     "gate; error and timeout rows are counted in the table); 2 bad input (the sweep file, its "
-    "base scenario, a vary key, an output folder that holds another sweep); 130 interrupted "
-    "(the finished rows are kept in DIR/runs.parquet; --resume continues). Ray: pip install "
+    "base scenario, a vary key, an output folder that holds another sweep or that another "
+    "ppfc-mj process is writing into) or a full disk (the rows written so far are kept; "
+    "--resume continues); 5 incomplete: runs the infrastructure could not fly (a worker or a "
+    "Ray node lost on each of its 3 attempts, an executor that failed) are not rows and not in "
+    "the table, which covers the others; a last line says how many and how to resume (--resume "
+    "flies them, on any executor); 130 interrupted (the finished rows are kept in "
+    "DIR/runs.parquet; --resume continues). Ray: pip install "
     "'ppfc-mj[ray]'; --executor ray starts a local Ray unless --address names a cluster. "
     "Sweep keys and columns: docs/sweeps.md."
 )
@@ -80,13 +85,16 @@ def run_from_args(args: argparse.Namespace) -> int:
     sweep = read_sweep(args.sweep, seed=args.seed, duration=args.duration,
                        overrides=args.overrides)  # fmt: skip
     out = args.out or Path("runs") / f"sweep-{sweep.name}"
-    for note in sweep.notes:
-        print(f"ppfc-mj sweep: {note}", file=sys.stderr)
     where = {"serial": "this process", "local": f"{args.workers or os.cpu_count()} workers",
              "threads": f"{args.workers or os.cpu_count()} threads of this process",
              "ray": f"Ray at {args.address}" if args.address else
              f"a local Ray of {args.workers or os.cpu_count()} CPUs"}[args.executor]  # fmt: skip
-    if not args.quiet:
+
+    def announce() -> None:  # once the inputs and the folder are checked: bad input is one line
+        if args.quiet:
+            return
+        for note in sweep.notes:
+            print(f"ppfc-mj sweep: {note}", file=sys.stderr)
         print(
             f"ppfc-mj sweep: {sweep.name}: {sweep.config.samples} samples x "
             f"{len(sweep.controllers)} controller(s) ({', '.join(sweep.controllers)}) on "
@@ -94,6 +102,7 @@ def run_from_args(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
+
     try:
         outcome = run_sweep(
             sweep,
@@ -105,6 +114,7 @@ def run_from_args(args: argparse.Namespace) -> int:
             force=args.force,
             plots=not args.no_plots,
             on_progress=None if args.quiet else progress_printer(),
+            on_start=announce,
         )
     except SweepInterrupted as exc:
         print(f"ppfc-mj sweep: {exc}", file=sys.stderr)
@@ -114,7 +124,8 @@ def run_from_args(args: argparse.Namespace) -> int:
         print(
             f"ppfc-mj sweep: resumed: {outcome.skipped} rows were already written", file=sys.stderr
         )
-    if args.quiet:
+    incomplete = outcome.status == "incomplete"
+    if args.quiet and not incomplete:
         return EXIT_DONE
     print(
         f"sweep {sweep.name}: {len(outcome.rows)} rows in {outcome.wall_s:.1f} s ({args.executor})"
@@ -122,4 +133,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     print(format_summary(sweep, outcome.aggregates))
     for path in outcome.files:
         print(f"  wrote {path}")
+    if incomplete:
+        print(f"ppfc-mj sweep: incomplete: {outcome.note}: ppfc-mj sweep {args.sweep} --out "
+              f"{out} --resume", file=sys.stderr)  # fmt: skip
+        return EXIT_INCOMPLETE
     return EXIT_DONE
