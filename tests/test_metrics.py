@@ -156,6 +156,20 @@ def test_mean_thrust_leaves_out_the_row_before_the_first_step() -> None:
     assert summarize(r)["mean_thrust_n"] == pytest.approx(sum(values) / len(values), rel=1e-12)
 
 
+def test_rms_thrust_deviation_is_the_effort_beyond_hover() -> None:
+    """RMS over drones and samples (without t = 0) of the collective thrust minus m_i g."""
+    r = _result(_error([0.0] * 6))
+    thrust = r.series["rotor_thrust"]
+    thrust[0] = 0.0
+    hover = r.spec.mass * r.scenario.physics.gravity
+    thrust[1:] = (hover / 4.0)[None, :, None]  # exactly hover: no effort
+    assert summarize(r)["rms_thrust_deviation_n"] == pytest.approx(0.0, abs=1e-12)
+    thrust[2, 0] += 0.5  # one drone, one sample: 2 N above hover
+    n_values = (thrust.shape[0] - 1) * thrust.shape[1]
+    expected = math.sqrt(2.0**2 / n_values)
+    assert summarize(r)["rms_thrust_deviation_n"] == pytest.approx(expected, rel=1e-12)
+
+
 def test_observer_error_and_network_output() -> None:
     r = _result(_error([0.0] * 6))
     s = summarize(r)

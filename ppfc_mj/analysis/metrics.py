@@ -15,6 +15,9 @@ Definitions (also in ``docs/scenarios.md``):
 * ``mean_thrust_n``: mean over drones and samples of the collective thrust actually produced
   (sum of the four rotor forces), leaving out the ``t = 0`` row: no rotor has acted yet then
   (ideal rotors report 0 N).
+* ``rms_thrust_deviation_n``: root mean square over drones and the same samples of the collective
+  thrust's deviation from hover, ``T_i - m_i g`` (``m_i`` the drone's true mass): the control
+  effort beyond holding the drone up (the effort term of ``ppfc-mj tune``'s objective).
 * ``convergence_time_s``: first time after which every drone's position error norm stays inside
   ``metrics.settling_band``; ``null`` if it never does.
 * ``min_distance_m``: smallest centre-to-centre distance over all pairs and *every physics step*
@@ -131,6 +134,11 @@ def summarize(result: RunResult) -> dict[str, Any]:
         **_command_mse(result, steady),
         "final_position_error_m": _f(err_norm[steady].max()) if steady.any() else None,
         "mean_thrust_n": _f(np.nanmean(thrust)) if thrust.size else None,
+        "rms_thrust_deviation_n": _f(
+            np.sqrt(np.nanmean((thrust - result.spec.mass * s.physics.gravity) ** 2))
+        )
+        if thrust.size
+        else None,
         "convergence_time_s": convergence,
         "settling_band_m": s.metrics.settling_band,
         "steady_after_s": s.metrics.steady_after,

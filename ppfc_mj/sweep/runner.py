@@ -73,6 +73,7 @@ METRICS: tuple[tuple[str, str], ...] = (
     ("mse_position_steady_m2", "float"), ("mse_attitude_steady_rad2", "float"),
     ("mse_attitude_command_rad2", "float"), ("mse_attitude_command_steady_rad2", "float"),
     ("final_position_error_m", "float"), ("mean_thrust_n", "float"),
+    ("rms_position_steady_m", "float"), ("rms_thrust_deviation_n", "float"),
     ("convergence_time_s", "float"), ("observer_error_position", "float"),
     ("observer_error_attitude", "float"), ("network_output_max_position_ms2", "float"),
     ("network_output_max_attitude_rads2", "float"), ("certificate_holds", "bool"),
