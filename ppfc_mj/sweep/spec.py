@@ -36,6 +36,9 @@ __all__ = [
     "Sweep",
     "ValueColumn",
     "read_sweep",
+    "validate_sweep",
+    "plan_sweep",
+    "check_values",
     "sample_stream",
     "sample_values",
     "sample_seed",
@@ -182,38 +185,69 @@ def read_sweep(path: str | Path) -> Sweep:
         ScenarioError: one line naming the file (the sweep file, or the base scenario for a
             problem of its own), the key path and the reason.
     """
-    from ppfc_mj.api import build_checked
-
     file = str(path)
     data, _ = read_yaml(path)
     if not isinstance(data, dict):
         kind = "empty" if data is None else f"a {type(data).__name__}"
         raise ScenarioError(file, "", f"the file must hold a mapping of sweep keys, it is {kind}")
+    return plan_sweep(validate_sweep(data, file), file, Path(path).parent, Path(path).stem)
+
+
+def validate_sweep(data: dict[str, Any], file: str, prefix: str = "") -> SweepConfig:
+    """The sweep keys of ``data`` checked against the schema (``prefix``: where they sit in
+    ``file``, e.g. ``sweep.`` inside a tune file).
+
+    Raises:
+        ScenarioError: one line naming ``file``, the key path and the reason.
+    """
     try:
-        config = SweepConfig.model_validate(data)
+        return SweepConfig.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(file, *_explain(exc.errors()[0])) from None
-    base_path = (Path(path).parent / config.base).resolve()
+        where, reason = _explain(exc.errors()[0])
+        raise ScenarioError(file, (prefix + where).rstrip("."), reason) from None
+
+
+def plan_sweep(config: SweepConfig, file: str, folder: Path, stem: str,
+               prefix: str = "") -> Sweep:  # fmt: skip
+    """Plan a validated sweep: read and build its base (``base`` relative to ``folder``), check
+    its controllers and ``vary`` keys (``prefix``: where the sweep keys sit in ``file``).
+
+    Raises:
+        ScenarioError: one line naming the file, the key path and the reason.
+    """
+    from ppfc_mj.api import build_checked
+
+    base_path = (folder / config.base).resolve()
     if not base_path.is_file():
-        raise ScenarioError(file, "base", f"no such scenario file: {base_path}")
+        raise ScenarioError(file, f"{prefix}base", f"no such scenario file: {base_path}")
     base = read_scenario(base_path)
     if config.duration is not None:
         base = base.with_overrides(duration=config.duration)
     build_checked(base)
     base_data = base.model_dump(mode="json", exclude={"formation"}, exclude_none=True)
-    controllers, sets, notes = _controllers(config, base, file)
+    controllers, sets, notes = _controllers(config, base, file, prefix)
     plan = Plan(file, str(base_path), base_data, sets, config.timeout)
-    _check_vary(config, plan, controllers[0], file)
+    for key, dist in config.vary.items():
+        where = f"{prefix}vary.{key}"
+        try:
+            key_steps(key, file)
+        except ScenarioError as exc:
+            raise ScenarioError(file, where, exc.reason) from None
+        if key in _SWEEP_SETS or (key == "controller.backend" and config.controllers):
+            raise ScenarioError(file, where, "the sweep sets it for each controller "
+                                "(controllers, on_breach)")  # fmt: skip
+        check_values(plan, controllers[0], key, _probes(dist, base_data, key, file, where),
+                     file, where, dist.kind)  # fmt: skip
     digest = json.dumps({"sweep": config.model_dump(mode="json"), "base": base_data},
                         sort_keys=True)  # fmt: skip
     return Sweep(
-        config=config, file=Path(path), name=config.name or Path(path).stem, plan=plan,
+        config=config, file=Path(file), name=config.name or stem, plan=plan,
         controllers=controllers, columns=_columns(config, base_data),
         fingerprint=hashlib.sha256(digest.encode()).hexdigest()[:16], notes=notes,
     )  # fmt: skip
 
 
-def _controllers(config: SweepConfig, base, file: str):
+def _controllers(config: SweepConfig, base, file: str, prefix: str = ""):
     from ppfc_mj.control.base import ControllerLookupError, controller_class, has_compiled_step
 
     kinds = config.controllers or (base.controller.kind,)
@@ -224,7 +258,7 @@ def _controllers(config: SweepConfig, base, file: str):
         try:
             compiled = has_compiled_step(controller_class(kind))
         except ControllerLookupError as exc:
-            raise ScenarioError(file, f"controllers[{k}]", str(exc)) from None
+            raise ScenarioError(file, f"{prefix}controllers[{k}]", str(exc)) from None
         if base.controller.backend == "numba" and not compiled:
             notes.append(f"{kind} has no compiled step: it flies on the numpy backend")
             pairs.append(("controller.backend", "numpy"))
@@ -232,60 +266,64 @@ def _controllers(config: SweepConfig, base, file: str):
     return tuple(kinds), sets, notes
 
 
-def _base_value(base_data: dict[str, Any], key: str, file: str | None) -> Any:
+def _base_value(base_data: dict[str, Any], key: str, file: str | None,
+                where: str | None = None) -> Any:  # fmt: skip
     node: Any = base_data
     for step in key_steps(key, file):
         ok = (isinstance(step, int) and isinstance(node, list) and step < len(node)) or (
             isinstance(step, str) and isinstance(node, dict) and step in node
         )
         if not ok:
-            raise ScenarioError(file, f"vary.{key}", "jitter needs a base value: the base "
+            raise ScenarioError(file, where or f"vary.{key}", "jitter needs a base value: the base "
                                 "scenario has no such key")  # fmt: skip
         node = node[step]
     return node
 
 
-def _probes(dist: Distribution, base_data: dict[str, Any], key: str, file: str) -> list[Any]:
+def _probes(dist: Distribution, base_data: dict[str, Any], key: str, file: str,
+            where: str) -> list[Any]:  # fmt: skip
     """The values that bound what ``dist`` draws (every one of a choice or a grid)."""
     if dist.uniform is not None:
         return list(dist.uniform)
     if dist.normal is not None:
         return [dist.normal[0]]
     if dist.jitter is not None:
-        base = _base_value(base_data, key, file)
+        base = _base_value(base_data, key, file, where)
         numbers = base if isinstance(base, list) else [base]
         if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in numbers):
-            raise ScenarioError(file, f"vary.{key}", f"jitter needs a number or a list of numbers "
+            raise ScenarioError(file, where, f"jitter needs a number or a list of numbers "
                                 f"(the base value is {base!r})")  # fmt: skip
         a = np.asarray(base, dtype=float)
         return [(a + dist.jitter).tolist(), (a - dist.jitter).tolist()]
     return list(dist.choice if dist.choice is not None else dist.grid)
 
 
-def _check_vary(config: SweepConfig, plan: Plan, controller: str, file: str) -> None:
-    """Every ``vary`` key with each of its probe values on the base scenario, built."""
+def check_values(plan: Plan, controller: str, key: str, values: list[Any], file: str,
+                 where: str, what: str) -> None:  # fmt: skip
+    """The key path ``key`` with each of ``values`` on the base scenario, flown by
+    ``controller``, built: the check of a sweep's ``vary`` key and of a tune's search space.
+
+    Raises:
+        ScenarioError: naming ``where`` in ``file``: a bad or unknown key path, or a value
+            (called ``what``: the distribution, the range's end) the scenario rejects.
+    """
     from ppfc_mj.api import build_checked
 
-    for key, dist in config.vary.items():
-        where = f"vary.{key}"
+    try:
+        key_steps(key, file)
+    except ScenarioError as exc:
+        raise ScenarioError(file, where, exc.reason) from None
+    for value in values:
+        item = Item(0, controller, 0, ((key, value),))
         try:
-            key_steps(key, file)
+            build_checked(scenario_of(plan, item))
         except ScenarioError as exc:
-            raise ScenarioError(file, where, exc.reason) from None
-        if key in _SWEEP_SETS or (key == "controller.backend" and config.controllers):
-            raise ScenarioError(file, where, "the sweep sets it for each controller "
-                                "(controllers, on_breach)")  # fmt: skip
-        for value in _probes(dist, plan.base_data, key, file):
-            item = Item(0, controller, 0, ((key, value),))
-            try:
-                build_checked(scenario_of(plan, item))
-            except ScenarioError as exc:
-                if exc.reason.startswith(_KEY_ERRORS):
-                    raise ScenarioError(file, where, f"{exc.reason} (in the base scenario "
-                                        f"{plan.base_file})") from None  # fmt: skip
-                at = f"{exc.key_path}: " if exc.key_path and exc.key_path != key else ""
-                raise ScenarioError(file, where, f"{dist.kind} value {value!r} makes the base "
-                                    f"scenario invalid: {at}{exc.reason}") from None  # fmt: skip
+            if exc.reason.startswith(_KEY_ERRORS):
+                raise ScenarioError(file, where, f"{exc.reason} (in the base scenario "
+                                    f"{plan.base_file})") from None  # fmt: skip
+            at = f"{exc.key_path}: " if exc.key_path and exc.key_path != key else ""
+            raise ScenarioError(file, where, f"{what} value {value!r} makes the base "
+                                f"scenario invalid: {at}{exc.reason}") from None  # fmt: skip
 
 
 def _columns(config: SweepConfig, base_data: dict[str, Any]) -> tuple[ValueColumn, ...]:
