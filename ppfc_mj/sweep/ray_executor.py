@@ -23,7 +23,7 @@ from ppfc_mj.sweep.executors import OnRows, SweepExecutorError, died_twice
 from ppfc_mj.sweep.runner import failed_row, run_chunk
 from ppfc_mj.sweep.spec import Item, Plan
 
-__all__ = ["run_ray", "import_ray", "chunk_size", "loopback_only"]
+__all__ = ["run_ray", "start_ray", "import_ray", "chunk_size", "loopback_only"]
 
 
 def import_ray():
@@ -47,15 +47,23 @@ def _chunk(plan: Plan, items: Sequence[Item]) -> list[dict[str, Any]]:
     return run_chunk(plan, items)
 
 
+def start_ray(workers: int | None = None, address: str | None = None) -> bool:
+    """``ray.init`` where Ray is not running yet: a local Ray of ``workers`` CPUs, unless
+    ``address`` (or ``RAY_ADDRESS``) names a cluster; True when it started one here."""
+    ray = import_ray()
+    if ray.is_initialized():
+        return False
+    local = address is None and not os.environ.get("RAY_ADDRESS")
+    ray.init(address=address, num_cpus=workers if local else None,
+             include_dashboard=False, log_to_driver=False)  # fmt: skip
+    return True
+
+
 def run_ray(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_rows: OnRows,
             workers: int | None = None, address: str | None = None) -> None:  # fmt: skip
     """Every item on Ray; ``workers`` caps the CPUs of a local Ray started here."""
     ray = import_ray()
-    started = not ray.is_initialized()
-    if started:  # a local Ray of `workers` CPUs, unless an address (or RAY_ADDRESS) names one
-        local = address is None and not os.environ.get("RAY_ADDRESS")
-        ray.init(address=address, num_cpus=workers if local else None,
-                 include_dashboard=False, log_to_driver=False)  # fmt: skip
+    started = start_ray(workers, address)
     try:
         _run(ray, plan, items, controllers, on_rows)
     finally:

@@ -7,17 +7,18 @@ import os
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ppfc_mj.sweep.executors import EXECUTORS, SweepExecutorError, run_local, run_serial
 from ppfc_mj.sweep.runner import KILL_HOOK
-from ppfc_mj.sweep.spec import Sweep, read_sweep
+from ppfc_mj.sweep.spec import Item, Plan, Sweep, read_sweep
 from ppfc_mj.sweep.store import Store
 
-__all__ = ["SweepOutcome", "SweepInterrupted", "run_sweep", "progress_printer", "SWEEP_JSON"]
+__all__ = ["SweepOutcome", "SweepInterrupted", "run_sweep", "execute_items", "progress_printer",
+           "SWEEP_JSON"]  # fmt: skip
 
 SWEEP_JSON = "sweep.json"
 
@@ -114,8 +115,15 @@ def run_sweep(
 
 
 def _execute(executor, sweep: Sweep, items, on_rows, workers, address) -> None:
-    controllers = sweep.controllers
     plan = replace(sweep.plan, test_kill=os.environ.get(KILL_HOOK, ""))
+    execute_items(executor, plan, items, sweep.controllers, on_rows, workers, address)
+
+
+def execute_items(executor: str, plan: Plan, items: Sequence[Item], controllers: Sequence[str],
+                  on_rows: Callable[[list[dict[str, Any]]], None], workers: int | None = None,
+                  address: str | None = None) -> None:  # fmt: skip
+    """Fly ``items`` of ``plan`` on ``executor``, each finished row handed to ``on_rows`` (the
+    one dispatch of every sweep, and of every trial of ``ppfc-mj tune``)."""
     if executor == "serial":
         run_serial(plan, items, controllers, on_rows)
     elif executor == "local":

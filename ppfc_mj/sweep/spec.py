@@ -207,10 +207,11 @@ def validate_sweep(data: dict[str, Any], file: str, prefix: str = "") -> SweepCo
         raise ScenarioError(file, (prefix + where).rstrip("."), reason) from None
 
 
-def plan_sweep(config: SweepConfig, file: str, folder: Path, stem: str,
-               prefix: str = "") -> Sweep:  # fmt: skip
-    """Plan a validated sweep: read and build its base (``base`` relative to ``folder``), check
-    its controllers and ``vary`` keys (``prefix``: where the sweep keys sit in ``file``).
+def plan_sweep(config: SweepConfig, file: str, folder: Path, stem: str, prefix: str = "",
+               overrides: tuple[str, ...] = ()) -> Sweep:  # fmt: skip
+    """Plan a validated sweep: read and build its base (``base`` relative to ``folder``, with
+    ``key.path=value`` ``overrides``), check its controllers and ``vary`` keys (``prefix``: where
+    the sweep keys sit in ``file``).
 
     Raises:
         ScenarioError: one line naming the file, the key path and the reason.
@@ -220,7 +221,7 @@ def plan_sweep(config: SweepConfig, file: str, folder: Path, stem: str,
     base_path = (folder / config.base).resolve()
     if not base_path.is_file():
         raise ScenarioError(file, f"{prefix}base", f"no such scenario file: {base_path}")
-    base = read_scenario(base_path)
+    base = read_scenario(base_path, overrides)
     if config.duration is not None:
         base = base.with_overrides(duration=config.duration)
     build_checked(base)
