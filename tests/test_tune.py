@@ -18,6 +18,7 @@ import pytest
 
 from ppfc_mj import load_scenario
 from ppfc_mj.cli import main
+from ppfc_mj.compare.runs import plan_comparison
 from ppfc_mj.tune.run import JOURNAL, TUNE_JSON, run_tune
 from ppfc_mj.tune.spec import read_tune
 from ppfc_mj.tune.study import KILL_ENV
@@ -84,6 +85,14 @@ def test_a_killed_tune_resumes_where_it_stopped(tmp_path, capsys):
                 node = node[step]
             assert node == pytest.approx(value)
     assert report["controllers"]["ppfc"]["trials_failed"] == 1
+    # compare --tuned: every tuned file's controller block, as it is
+    comparison = plan_comparison(out / "tuned_pid.yaml", tuned=out, duration=0.1)
+    assert [r.kind for r in comparison.runs] == ["ppfc", "pid"]
+    for run in comparison.runs:
+        tuned = load_scenario(out / f"tuned_{run.kind}.yaml").controller
+        assert run.spec.scenario.controller.model_dump(exclude={"on_breach"}) == tuned.model_dump(
+            exclude={"on_breach"}
+        )
     for name in ("tune.png", "tune.html"):
         assert (out / name).stat().st_size > 1000
 

@@ -7,7 +7,14 @@ import time
 from pathlib import Path
 
 from ppfc_mj.compare.report import format_table, write_outputs
-from ppfc_mj.compare.runs import EXIT_INTERRUPTED, ControllerRun, fly, plan_comparison
+from ppfc_mj.compare.runs import (
+    EXIT_INTERRUPTED,
+    CompareError,
+    ControllerRun,
+    fly,
+    plan_comparison,
+    tuned_blocks,
+)
 
 __all__ = ["COMMAND", "HELP", "DESCRIPTION", "EPILOG", "add_arguments", "run_from_args"]
 
@@ -35,7 +42,13 @@ EPILOG = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", type=Path, help="scenario YAML file")
+    p.add_argument(
+        "scenario", type=Path, nargs="?", default=None,
+        help="scenario YAML file (with --tuned: default its first tuned file)",
+    )  # fmt: skip
+    p.add_argument("--tuned", type=Path, default=None, metavar="DIR",
+                   help="a ppfc-mj tune folder: every tuned_<controller>.yaml in it flies with "
+                   "its tuned gains (default --controllers: those of the folder)")  # fmt: skip
     p.add_argument(
         "--controllers", nargs="+", default=None, metavar="KIND",
         help="controller kinds to fly, in this order: shipped names or module:Class of your own "
@@ -74,9 +87,15 @@ def run_from_args(args: argparse.Namespace) -> int:
     from ppfc_mj.outputs import default_out_dir, prepare_out_dir, write_text_atomic
     from ppfc_mj.sim.budget import available_memory, check_fits, estimate
 
+    scenario = args.scenario
+    if scenario is None:
+        if args.tuned is None:
+            raise CompareError("compare needs a scenario file, or --tuned DIR")
+        tuned_blocks(args.tuned)  # the folder checked before its files are globbed
+        scenario = sorted(args.tuned.glob("tuned_*.yaml"))[0]
     comparison = plan_comparison(
-        args.scenario, args.controllers, overrides=args.overrides, seed=args.seed,
-        duration=args.duration, filter=args.filter,
+        scenario, args.controllers, overrides=args.overrides, seed=args.seed,
+        duration=args.duration, filter=args.filter, tuned=args.tuned,
     )  # fmt: skip
     limit = available_memory()
     for run in comparison.runs:  # one run at a time is in memory (each is reduced to its trace)

@@ -28,6 +28,7 @@ __all__ = [
     "ControllerRun",
     "Comparison",
     "plan_comparison",
+    "tuned_blocks",
     "fly",
     "compare_controllers",
     "EXIT_DONE",
@@ -132,6 +133,33 @@ class Comparison:
         }  # fmt: skip
 
 
+def tuned_blocks(folder: str | Path) -> dict[str, str]:
+    """Each ``tuned_<kind>.yaml`` of a ``ppfc-mj tune`` folder: its ``controller`` block as JSON
+    text (an override's value), by kind in the shipped kinds' order, then by name.
+
+    Raises:
+        CompareError: no such folder, or no tuned file in it.
+    """
+    import json
+
+    from ppfc_mj.scenario.load import read_yaml
+    from ppfc_mj.scenario.schema import BUILTIN_CONTROLLERS
+
+    files = sorted(Path(folder).glob("tuned_*.yaml")) if Path(folder).is_dir() else []
+    if not files:
+        raise CompareError(f"--tuned: {folder} holds no tuned_<controller>.yaml (ppfc-mj tune "
+                           "writes them)")  # fmt: skip
+    blocks = {}
+    for f in files:
+        data, _ = read_yaml(f)
+        block = data.get("controller") if isinstance(data, dict) else None
+        if not isinstance(block, dict) or "kind" not in block:
+            raise CompareError(f"--tuned: {f} has no controller mapping with a kind")
+        blocks[block["kind"]] = json.dumps(block)
+    order = {k: i for i, k in enumerate(BUILTIN_CONTROLLERS)}
+    return dict(sorted(blocks.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
+
+
 def plan_comparison(
     path: str | Path,
     controllers: Sequence[str] | None = None,
@@ -140,6 +168,7 @@ def plan_comparison(
     seed: int | None = None,
     duration: float | None = None,
     filter: str | None = None,
+    tuned: str | Path | None = None,
 ) -> Comparison:
     """Read and build the scenario once per controller (twice with ``filter="both"``: without
     and with the safety filter, labels ``KIND`` and ``KIND+cbf``); nothing flies yet.
@@ -148,6 +177,9 @@ def plan_comparison(
         controllers: kinds (shipped names or ``module:Class``); ``None`` = every shipped kind.
         filter: ``none`` or ``cbf`` sets ``safety_filter.kind`` for every run, ``both`` flies
             each controller without and with it; ``None`` keeps the scenario's setting.
+        tuned: a ``ppfc-mj tune`` folder: each controller with a ``tuned_<kind>.yaml`` there
+            flies with that file's ``controller`` block (then ``overrides``); without
+            ``controllers``, the kinds of the folder's files.
 
     Raises:
         ScenarioError: a bad scenario or override; PpfcError: a bad controller name (one line,
@@ -159,7 +191,9 @@ def plan_comparison(
     from ppfc_mj.scenario import read_scenario
     from ppfc_mj.scenario.schema import BUILTIN_CONTROLLERS
 
-    kinds = list(BUILTIN_CONTROLLERS if controllers is None else controllers)
+    blocks = tuned_blocks(tuned) if tuned is not None else {}
+    default = list(blocks) if tuned is not None else BUILTIN_CONTROLLERS
+    kinds = list(default if controllers is None else controllers)
     if not kinds:
         raise CompareError("--controllers: name at least one controller")
     if filter is not None and filter not in FILTERS:
@@ -169,15 +203,16 @@ def plan_comparison(
     if twice:
         raise CompareError(f"--controllers: {', '.join(twice)} named twice")
     base = read_scenario(path, overrides).with_overrides(seed=seed, duration=duration)
-    runs, notes = [], []
+    runs, notes = [], [f"{k}: the gains of {tuned}/tuned_{k}.yaml" for k in kinds if k in blocks]
     for kind, (suffix, chosen) in ((k, v) for k in kinds for v in variants):
         extra = [*(p.format(kind=kind) for p in PER_CONTROLLER), *chosen]
+        mine = [f"controller={blocks[kind]}"] if kind in blocks else []
         try:
-            s = read_scenario(path, [*overrides, *extra])
+            s = read_scenario(path, [*mine, *overrides, *extra])
             if s.controller.backend == "numba" and not has_compiled_step(controller_class(kind)):
                 note = f"{kind} has no compiled step: it flies on the numpy backend"
                 notes += [note] if note not in notes else []
-                s = read_scenario(path, [*overrides, *extra, "controller.backend=numpy"])
+                s = read_scenario(path, [*mine, *overrides, *extra, "controller.backend=numpy"])
             spec = build_checked(s.with_overrides(seed=seed, duration=duration))
         except ControllerLookupError as exc:
             raise CompareError(f"--controllers: {exc}") from None
