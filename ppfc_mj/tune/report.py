@@ -7,19 +7,34 @@ import base64
 import html
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ppfc_mj.sweep.spec import Item, scenario_of
-from ppfc_mj.tune.run import TUNE_JSON, TuneOutcome, complete, pick
 from ppfc_mj.tune.spec import Tune, overrides_of
-from ppfc_mj.tune.study import UNTUNED
+from ppfc_mj.tune.study import UNTUNED, complete, pick
 
-__all__ = ["write_outputs", "format_table", "tuned_file", "PICK_RULE"]
+__all__ = ["TuneOutcome", "write_outputs", "format_table", "tuned_file", "PICK_RULE", "TUNE_JSON"]
+
+TUNE_JSON = "tune.json"
 
 PICK_RULE = ("lexicographic: the best maximize value, then the smallest of each minimize value "
              "in turn, then the earliest trial (a point of the Pareto front); the untuned gains "
              "are kept where no trial beats them in that order")  # fmt: skip
+
+
+@dataclass
+class TuneOutcome:
+    """What a tune left: per controller its report entry, the files written."""
+
+    tune: Tune
+    out: Path
+    status: str  # completed | interrupted
+    controllers: dict[str, dict[str, Any]]
+    files: list[Path] = field(default_factory=list)
+    wall_s: float = 0.0
+    note: str = ""
 
 
 def tuned_file(out: Path, kind: str) -> Path:

@@ -15,32 +15,18 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ppfc_mj.outputs import OutputError
+from ppfc_mj.tune.report import TUNE_JSON, TuneOutcome, write_outputs
 from ppfc_mj.tune.spec import Tune, overrides_of
-from ppfc_mj.tune.study import UNTUNED, Evaluation, Runner, open_study
+from ppfc_mj.tune.study import UNTUNED, Evaluation, Runner, complete, open_study, pick
 
-__all__ = ["TuneOutcome", "TuneInterrupted", "run_tune", "JOURNAL", "TUNE_JSON", "pick"]
+__all__ = ["TuneOutcome", "TuneInterrupted", "run_tune", "JOURNAL", "TUNE_JSON"]
 
 JOURNAL = "study.journal"
-TUNE_JSON = "tune.json"
 _OUTPUTS = (JOURNAL, TUNE_JSON, "tune.png", "tune.html")
-
-
-@dataclass
-class TuneOutcome:
-    """What a tune left: per controller its report entry, the files written."""
-
-    tune: Tune
-    out: Path
-    status: str  # completed | interrupted
-    controllers: dict[str, dict[str, Any]]
-    files: list[Path] = field(default_factory=list)
-    wall_s: float = 0.0
-    note: str = ""
 
 
 class TuneInterrupted(KeyboardInterrupt):
@@ -85,28 +71,6 @@ def _studies(tune: Tune, storage) -> dict[str, Any]:
             study.tell(t.number, state=TrialState.FAIL)  # left by a killed tuner: not counted
         studies[kind] = study
     return studies
-
-
-def complete(study) -> list[Any]:
-    from optuna.trial import TrialState
-
-    return study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
-
-
-def _rank(values: list[float], directions: list[str]) -> tuple[float, ...]:
-    return tuple(-v if d == "maximize" else v for v, d in zip(values, directions, strict=True))
-
-
-def pick(tune: Tune, study) -> tuple[Any | None, bool]:
-    """The chosen trial (None: none complete) and whether the untuned gains beat it."""
-    trials = complete(study)
-    best = min(trials, key=lambda t: (*_rank(t.values, tune.directions), t.number), default=None)
-    untuned = study.user_attrs.get(UNTUNED)
-    if untuned is None:
-        return best, False
-    if best is None:
-        return None, True
-    return best, _rank(untuned["values"], tune.directions) < _rank(best.values, tune.directions)
 
 
 def run_tune(
@@ -167,8 +131,6 @@ def run_tune(
         done = sum(len(complete(s)) for s in studies.values())
         note = (f"interrupted by the user after {done} complete trials; ppfc-mj tune --resume "
                 "continues it (the trials in flight are marked failed, never counted)")  # fmt: skip
-    from ppfc_mj.tune.report import write_outputs
-
     outcome = write_outputs(tune, out, studies, tested, status, note,
                             time.perf_counter() - t0, plots)  # fmt: skip
     if status == "interrupted":

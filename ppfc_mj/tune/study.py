@@ -37,7 +37,8 @@ from ppfc_mj.sweep.runner import KILL_HOOK
 from ppfc_mj.sweep.spec import Item
 from ppfc_mj.tune.spec import Tune, overrides_of
 
-__all__ = ["Evaluation", "Runner", "open_study", "evaluate_rows", "KILL_ENV", "UNTUNED"]
+__all__ = ["Evaluation", "Runner", "open_study", "evaluate_rows", "complete", "pick", "KILL_ENV",
+           "UNTUNED"]  # fmt: skip
 
 KILL_ENV = "PPFC_MJ_TUNE_TEST_KILL"
 UNTUNED = "untuned"
@@ -179,3 +180,26 @@ class Runner:
         finally:
             for kind, trial in open_trials.values():
                 studies[kind].tell(trial.number, state=TrialState.FAIL)
+
+
+def complete(study) -> list[Any]:
+    """The study's complete trials (the ones a budget counts)."""
+    from optuna.trial import TrialState
+
+    return study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+
+
+def _rank(values: list[float], directions: list[str]) -> tuple[float, ...]:
+    return tuple(-v if d == "maximize" else v for v, d in zip(values, directions, strict=True))
+
+
+def pick(tune: Tune, study) -> tuple[Any | None, bool]:
+    """The chosen trial (None: none complete) and whether the untuned gains beat it."""
+    trials = complete(study)
+    best = min(trials, key=lambda t: (*_rank(t.values, tune.directions), t.number), default=None)
+    untuned = study.user_attrs.get(UNTUNED)
+    if untuned is None:
+        return best, False
+    if best is None:
+        return None, True
+    return best, _rank(untuned["values"], tune.directions) < _rank(best.values, tune.directions)
