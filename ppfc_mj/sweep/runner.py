@@ -88,7 +88,13 @@ WALL_COLUMNS = ("wall_time_s", "run_wall_s", "worker")
 the same sweep (on another executor, or another day)."""
 
 
-_WARM: set[tuple[str, str]] = set()  # (base scenario, controller) warmed in this process
+_WARM: set[tuple[str, str]] = set()  # (base scenario, controller kind) warmed in this process
+
+
+def _kind(plan: Plan, controller: str) -> str:
+    """The controller kind an item's controller name flies (a tune's ``KIND#trial`` labels
+    share their kind's kernel, warmed once)."""
+    return str(dict(plan.controller_sets.get(controller, ())).get("controller.kind", controller))
 
 
 class RunTimeout(BaseException):
@@ -180,7 +186,7 @@ def run_item(plan: Plan, item: Item) -> dict[str, Any]:
     """
     if plan.test_kill:
         _test_kill_hook(plan.test_kill, item)
-    if (plan.base_file, item.controller) not in _WARM:  # not counted in the run's wall time
+    if (plan.base_file, _kind(plan, item.controller)) not in _WARM:  # not in the run's wall time
         warm_up(plan, [item.controller])
     t0 = time.perf_counter()
     try:
@@ -217,7 +223,7 @@ def warm_up(plan: Plan, controllers: Sequence[str]) -> None:
     from ppfc_mj.api import build_checked, simulate
 
     for kind in controllers:
-        _WARM.add((plan.base_file, kind))
+        _WARM.add((plan.base_file, _kind(plan, kind)))
         item = Item(0, kind, 0, (("duration", 0.01),))
         try:
             simulate(build_checked(scenario_of(plan, item)), progress=False)
