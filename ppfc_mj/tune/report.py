@@ -139,7 +139,8 @@ def _entry(tune: Tune, kind: str, study, tested: dict[str, Any]) -> dict[str, An
 
 
 def write_outputs(tune: Tune, out: Path, studies: dict[str, Any], tested: dict[str, Any],
-                  status: str, note: str, wall_s: float, plots: bool) -> TuneOutcome:  # fmt: skip
+                  status: str, note: str, wall_s: float, plots: bool,
+                  cost: dict[str, Any] | None = None) -> TuneOutcome:  # fmt: skip
     """Every output of the tune (the tuned files only with the held-out check done)."""
     import optuna
 
@@ -156,6 +157,7 @@ def write_outputs(tune: Tune, out: Path, studies: dict[str, Any], tested: dict[s
     report = {
         "tune": tune.name, "tune_file": str(tune.file), "status": status, "note": note,
         "fingerprint": tune.fingerprint, "wall_s": round(wall_s, 3),
+        "this_call": cost or {},
         "sweep": {"base": tune.sweep.plan.base_file, "seed": tune.sweep.config.seed,
                   "duration_s": tune.sweep.plan.base_data["duration"], "set": list(tune.sets),
                   "vary": {k: {d.kind: d.args} for k, d in tune.sweep.config.vary.items()}},
@@ -194,7 +196,9 @@ def _write_png(tune: Tune, entries: dict[str, Any], path: Path) -> Path:
             best = [max(y[: i + 1]) for i in range(len(y))]
             row[0].step(x, best, where="post", label="best so far")
         if e["untuned_tuning"]:
-            row[0].axhline(e["untuned_tuning"]["fraction"], ls="--", c="grey", label="untuned")
+            kept = e["chosen"]["source"] == UNTUNED
+            row[0].axhline(e["untuned_tuning"]["fraction"], ls="--", c="red" if kept else "grey",
+                           label="untuned (chosen: kept)" if kept else "untuned")  # fmt: skip
         if e["chosen"]["trial"] is not None:
             row[0].plot([e["chosen"]["trial"]], [e["chosen"]["values"][0]], "r*", ms=12,
                         label="chosen")  # fmt: skip

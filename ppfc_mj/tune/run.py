@@ -131,8 +131,10 @@ def run_tune(
         done = sum(len(complete(s)) for s in studies.values())
         note = (f"interrupted by the user after {done} complete trials; ppfc-mj tune --resume "
                 "continues it (the trials in flight are marked failed, never counted)")  # fmt: skip
+    cost = {"executor": executor, "workers": cores, "runs": runner.runs,
+            "run_wall_s": round(runner.run_wall_s, 3)}  # fmt: skip
     outcome = write_outputs(tune, out, studies, tested, status, note,
-                            time.perf_counter() - t0, plots)  # fmt: skip
+                            time.perf_counter() - t0, plots, cost)  # fmt: skip
     if status == "interrupted":
         raise TuneInterrupted(outcome, note)
     return outcome

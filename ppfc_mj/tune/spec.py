@@ -123,16 +123,16 @@ def read_tune(path: str | Path, controllers: tuple[str, ...] | None = None,
             hint = f"did you mean '{close[0]}'?" if close else "see docs/tune.md"
             raise ScenarioError(file, f"objective.minimize[{i}]",
                                 f"unknown summary metric '{metric}'; {hint}")  # fmt: skip
-    sweep_data, folder, stem, prefix = _sweep_source(config, Path(path), file)
-    n, m = _count(sweep_data, file, prefix), config.test.samples
+    sweep_data, folder, stem, prefix, sweep_file = _sweep_source(config, Path(path), file)
+    n, m = _count(sweep_data, sweep_file, prefix), config.test.samples
     kinds = controllers or config.controllers or sweep_data.get("controllers")
     sweep_data = {**sweep_data, "samples": n + m}
     if duration is not None:
         sweep_data["duration"] = duration
     if kinds:
         sweep_data["controllers"] = list(kinds)
-    sweep = plan_sweep(validate_sweep(sweep_data, file, prefix), file, folder, stem, prefix,
-                       tuple(sets))  # fmt: skip
+    config_sweep = validate_sweep(sweep_data, sweep_file, prefix)
+    sweep = plan_sweep(config_sweep, sweep_file, folder, stem, prefix, tuple(sets))
     spaces, params = _spaces(config, sweep, file)
     digest = json.dumps({"sweep": sweep.fingerprint, "sets": list(sets), "tune": config.model_dump(
         mode="json", exclude={"trials", "name", "description"})}, sort_keys=True)  # fmt: skip
@@ -144,16 +144,17 @@ def read_tune(path: str | Path, controllers: tuple[str, ...] | None = None,
 
 
 def _sweep_source(config: TuneConfig, path: Path, file: str):
-    """The sweep keys, the folder ``base`` is relative to, a name stem, the keys' prefix."""
+    """The sweep keys, the folder ``base`` is relative to, a name stem, the keys' prefix and
+    the file their errors name (the tune file for keys inline, else the sweep file)."""
     if isinstance(config.sweep, dict):
-        return copy.deepcopy(config.sweep), path.parent, path.stem, "sweep."
+        return copy.deepcopy(config.sweep), path.parent, path.stem, "sweep.", file
     sweep_path = (path.parent / config.sweep).resolve()
     if not sweep_path.is_file():
         raise ScenarioError(file, "sweep", f"no such sweep file: {sweep_path}")
     data, _ = read_yaml(sweep_path)
     if not isinstance(data, dict):
         raise ScenarioError(file, "sweep", f"{sweep_path} holds no mapping of sweep keys")
-    return data, sweep_path.parent, sweep_path.stem, "sweep:"
+    return data, sweep_path.parent, sweep_path.stem, "", str(sweep_path)
 
 
 def _count(sweep_data: dict[str, Any], file: str, prefix: str) -> int:

@@ -108,6 +108,8 @@ class Runner:
     workers: int | None = None
     address: str | None = None
     asked: int = 0  # trials asked by this process (the test hook)
+    runs: int = 0  # runs flown by this process
+    run_wall_s: float = 0.0  # their summed wall time in the workers (build, loop, summary), s
     kill_after: int | None = field(default=None)
 
     def __post_init__(self) -> None:
@@ -134,6 +136,8 @@ class Runner:
 
         def on_rows(rows: list[dict[str, Any]]) -> None:
             for row in rows:
+                self.runs += 1
+                self.run_wall_s += row.get("run_wall_s") or 0.0
                 label = row["controller"]
                 got[label].append(row)
                 if len(got[label]) == expected[label]:
