@@ -36,7 +36,7 @@ from ppfc_mj.errors import PpfcError
 from ppfc_mj.sweep.runner import failed_row, run_chunk, run_item
 from ppfc_mj.sweep.spec import Item, Plan
 
-__all__ = ["EXECUTORS", "run_serial", "run_local", "died_twice", "SweepExecutorError"]
+__all__ = ["EXECUTORS", "run_serial", "run_local", "LocalPool", "died_twice", "SweepExecutorError"]
 
 EXECUTORS = ("local", "ray", "serial", "threads")
 OnRows = Callable[[list[dict[str, Any]]], None]
@@ -75,10 +75,10 @@ def _context() -> multiprocessing.context.BaseContext:
     return ctx
 
 
-def _init_worker(plan: Plan, notes: str) -> None:
+def _init_worker(notes: str) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     note = Path(notes) / str(os.getpid())
-    _STATE.update(plan=plan, note=note)
+    _STATE.update(note=note)
 
     def on_term(signum: int, frame: Any) -> None:  # the pool ends the others after a death
         note.unlink(missing_ok=True)
@@ -87,10 +87,10 @@ def _init_worker(plan: Plan, notes: str) -> None:
     signal.signal(signal.SIGTERM, on_term)
 
 
-def _pool_task(item: Item) -> dict[str, Any]:
+def _pool_task(plan: Plan, item: Item) -> dict[str, Any]:
     note: Path = _STATE["note"]
     note.write_text(f"{item.sample}\t{item.controller}")
-    row = run_item(_STATE["plan"], item)
+    row = run_item(plan, item)
     note.unlink(missing_ok=True)
     return row
 
@@ -105,16 +105,52 @@ def _left_notes(notes: Path) -> set[tuple[int, str]]:
     return found
 
 
+class LocalPool:
+    """A local process pool that outlives one :func:`run_local` call (``ppfc-mj tune`` flies
+    many small batches: its workers keep their warmed kernels between them). A pool a worker's
+    death broke, or one left by Ctrl-C, is replaced by a fresh one on the next use."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = max(1, workers or os.cpu_count() or 1)
+        self.notes = Path(tempfile.mkdtemp(prefix="ppfc-mj-sweep-"))
+        self._pool: ProcessPoolExecutor | None = None
+
+    def get(self, size: int) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max(1, min(self.workers, size)), mp_context=_context(),
+                initializer=_init_worker, initargs=(str(self.notes),),
+            )  # fmt: skip
+        return self._pool
+
+    def discard(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def close(self) -> None:
+        self.discard()
+        shutil.rmtree(self.notes, ignore_errors=True)
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
 def run_local(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_rows: OnRows,
-              workers: int | None = None) -> None:  # fmt: skip
-    """Every item in a local process pool of ``workers`` processes (default: every core)."""
-    workers = max(1, workers or os.cpu_count() or 1)
+              workers: int | None = None, pool: LocalPool | None = None) -> None:  # fmt: skip
+    """Every item in a local process pool of ``workers`` processes (default: every core), or
+    in ``pool`` (kept open for the next call; ``workers`` is then the pool's)."""
+    own = pool is None
+    lp = LocalPool(workers) if pool is None else pool
     pending = {item.key: item for item in items}
-    notes = Path(tempfile.mkdtemp(prefix="ppfc-mj-sweep-"))
+    notes = lp.notes
     blind = 0
     try:
         while pending:
-            broken = _one_pool(plan, pending, controllers, on_rows, workers, notes)
+            broken = _one_pool(plan, pending, controllers, on_rows, lp, own)
             if not broken:
                 continue
             culprits = _left_notes(notes) & pending.keys()
@@ -133,19 +169,19 @@ def run_local(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_
                 else:
                     pending[key] = replace(item, attempt=item.attempt + 1)
     finally:
-        shutil.rmtree(notes, ignore_errors=True)
+        if own:
+            lp.close()
 
 
 def _one_pool(plan: Plan, pending: dict[tuple[int, str], Item], controllers: Sequence[str],
-              on_rows: OnRows, workers: int, notes: Path) -> bool:  # fmt: skip
-    """Submit every pending item to a fresh pool; True when a worker death broke it."""
+              on_rows: OnRows, lp: LocalPool, own: bool) -> bool:  # fmt: skip
+    """Submit every pending item to the pool; True when a worker death broke it (the broken
+    pool is discarded). A pool of this call only (``own``) is shut down at the end."""
     broken = False
-    pool = ProcessPoolExecutor(
-        min(workers, len(pending)), mp_context=_context(), initializer=_init_worker,
-        initargs=(plan, str(notes)),
-    )  # fmt: skip
+    pool = lp.get(len(pending) if own else lp.workers)
+    keep = False
     try:
-        futures = {pool.submit(_pool_task, item): item.key for item in pending.values()}
+        futures = {pool.submit(_pool_task, plan, item): item.key for item in pending.values()}
         todo = set(futures)
         try:
             while todo:
@@ -166,8 +202,10 @@ def _one_pool(plan: Plan, pending: dict[tuple[int, str], Item], controllers: Seq
                     for child in multiprocessing.active_children():
                         child.terminate()
             raise
+        keep = not broken and not own
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        if not keep:
+            lp.discard()
     return broken
 
 

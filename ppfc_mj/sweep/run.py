@@ -12,7 +12,13 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ppfc_mj.sweep.executors import EXECUTORS, SweepExecutorError, run_local, run_serial
+from ppfc_mj.sweep.executors import (
+    EXECUTORS,
+    LocalPool,
+    SweepExecutorError,
+    run_local,
+    run_serial,
+)
 from ppfc_mj.sweep.runner import KILL_HOOK
 from ppfc_mj.sweep.spec import Item, Plan, Sweep, read_sweep
 from ppfc_mj.sweep.store import Store
@@ -121,13 +127,14 @@ def _execute(executor, sweep: Sweep, items, on_rows, workers, address) -> None:
 
 def execute_items(executor: str, plan: Plan, items: Sequence[Item], controllers: Sequence[str],
                   on_rows: Callable[[list[dict[str, Any]]], None], workers: int | None = None,
-                  address: str | None = None) -> None:  # fmt: skip
+                  address: str | None = None, pool: LocalPool | None = None) -> None:  # fmt: skip
     """Fly ``items`` of ``plan`` on ``executor``, each finished row handed to ``on_rows`` (the
-    one dispatch of every sweep, and of every trial of ``ppfc-mj tune``)."""
+    one dispatch of every sweep, and of every trial of ``ppfc-mj tune``); ``pool``: a local
+    pool kept open between calls (``local`` only)."""
     if executor == "serial":
         run_serial(plan, items, controllers, on_rows)
     elif executor == "local":
-        run_local(plan, items, controllers, on_rows, workers)
+        run_local(plan, items, controllers, on_rows, workers, pool)
     elif executor == "threads":
         from ppfc_mj.sweep.thread_executor import run_threads
 

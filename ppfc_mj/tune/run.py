@@ -94,7 +94,7 @@ def run_tune(
     """
     import optuna
 
-    from ppfc_mj.sweep.executors import EXECUTORS, SweepExecutorError
+    from ppfc_mj.sweep.executors import EXECUTORS, LocalPool, SweepExecutorError
 
     if executor not in EXECUTORS:
         raise SweepExecutorError(
@@ -111,7 +111,8 @@ def run_tune(
     status, note = "completed", ""
     tested: dict[str, dict[str, Any]] = {}
     try:
-        with _ray(executor, workers, address):
+        with _ray(executor, workers, address), LocalPool(workers) as pool:
+            runner.pool = pool if executor == "local" else None
             _untuned(tune, runner, studies)
             while True:
                 todo = {k: min(batch, tune.config.trials - len(complete(s)))

@@ -111,6 +111,7 @@ class Runner:
     runs: int = 0  # runs flown by this process
     run_wall_s: float = 0.0  # their summed wall time in the workers (build, loop, summary), s
     kill_after: int | None = field(default=None)
+    pool: Any = None  # a LocalPool kept open for the whole tune (executor local)
 
     def __post_init__(self) -> None:
         hook = os.environ.get(KILL_ENV, "")
@@ -145,7 +146,7 @@ class Runner:
 
         if items:
             execute_items(self.executor, plan, items, tuple(sets), on_rows, self.workers,
-                          self.address)  # fmt: skip
+                          self.address, self.pool)  # fmt: skip
 
     def round(
         self,
