@@ -98,10 +98,12 @@ def test_a_killed_tune_resumes_where_it_stopped(tmp_path, capsys):
 
 
 def test_the_same_seed_on_one_worker_gives_the_same_trials(tmp_path):
+    """Twice the same seed on one worker: in this process, then in a one-worker local pool
+    (kept open for the whole tune): the same trials, the same pick, the same test."""
     path = _tune_file(tmp_path, controllers="[pid]")
     reports = []
-    for run in ("a", "b"):
-        run_tune(read_tune(path), tmp_path / run, executor="serial", plots=False)
+    for run, executor in (("a", "serial"), ("b", "local")):
+        run_tune(read_tune(path), tmp_path / run, executor=executor, workers=1, plots=False)
         reports.append(json.loads((tmp_path / run / TUNE_JSON).read_text())["controllers"]["pid"])
     a, b = reports
     assert a["chosen"] == b["chosen"] and a["history"] == b["history"]
