@@ -35,7 +35,7 @@ from ppfc_mj.sweep.executors import OnRows, SweepExecutorError, died_every_time
 from ppfc_mj.sweep.runner import ATTEMPTS, failed_row, lost_row, run_chunk
 from ppfc_mj.sweep.spec import Item, Plan
 
-__all__ = ["run_ray", "import_ray", "chunk_size", "loopback_only"]
+__all__ = ["run_ray", "start_ray", "import_ray", "chunk_size", "loopback_only"]
 
 
 def import_ray():
@@ -57,6 +57,22 @@ def chunk_size(n_items: int, cpus: int) -> int:
 def _chunk(plan: Plan, items: Sequence[Item]) -> list[dict[str, Any]]:
     """What a Ray task runs: the items' rows (a worker process warms each kernel once)."""
     return run_chunk(plan, items)
+
+
+def start_ray(workers: int | None = None, address: str | None = None) -> bool:
+    """``ray.init`` where Ray is not running yet: a local Ray of ``workers`` CPUs, unless
+    ``address`` (or ``RAY_ADDRESS``) names a cluster; True when it started one here."""
+    ray = import_ray()
+    if ray.is_initialized():
+        return False
+    local = address is None and not os.environ.get("RAY_ADDRESS")
+    try:
+        ray.init(address=address, num_cpus=workers if local else None,
+                 include_dashboard=False, log_to_driver=False)  # fmt: skip
+    except Exception as exc:  # Ray could not start or join: nothing was flown
+        raise SweepExecutorError(f"--executor ray: Ray did not start: {_first_line(exc)}") \
+            from None  # fmt: skip
+    return True
 
 
 def run_ray(plan: Plan, items: Sequence[Item], controllers: Sequence[str], on_rows: OnRows,
@@ -151,15 +167,7 @@ def _driver(plan: Plan, items: list[Item], workers: int | None, address: str | N
 def _drive(plan: Plan, items: Sequence[Item], workers: int | None, address: str | None,
            on_rows: OnRows) -> None:  # fmt: skip
     ray = import_ray()
-    started = not ray.is_initialized()
-    if started:  # a local Ray of `workers` CPUs, unless an address (or RAY_ADDRESS) names one
-        local = address is None and not os.environ.get("RAY_ADDRESS")
-        try:
-            ray.init(address=address, num_cpus=workers if local else None,
-                     include_dashboard=False, log_to_driver=False)  # fmt: skip
-        except Exception as exc:  # Ray could not start or join: nothing was flown
-            raise SweepExecutorError(f"--executor ray: Ray did not start: {_first_line(exc)}") \
-                from None  # fmt: skip
+    started = start_ray(workers, address)
     try:
         _run(ray, plan, items, on_rows)
     finally:

@@ -17,18 +17,25 @@ import os
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ppfc_mj.outputs import OutputError
-from ppfc_mj.sweep.executors import EXECUTORS, SweepExecutorError, run_local, run_serial
+from ppfc_mj.sweep.executors import (
+    EXECUTORS,
+    LocalPool,
+    SweepExecutorError,
+    run_local,
+    run_serial,
+)
 from ppfc_mj.sweep.runner import KILL_HOOK
-from ppfc_mj.sweep.spec import Sweep, read_sweep
+from ppfc_mj.sweep.spec import Item, Plan, Sweep, read_sweep
 from ppfc_mj.sweep.store import Store
 
-__all__ = ["SweepOutcome", "SweepInterrupted", "run_sweep", "progress_printer", "SWEEP_JSON"]
+__all__ = ["SweepOutcome", "SweepInterrupted", "run_sweep", "execute_items", "progress_printer",
+           "SWEEP_JSON"]  # fmt: skip
 
 SWEEP_JSON = "sweep.json"
 
@@ -163,12 +170,20 @@ def _sweep_in(sweep: Sweep, out: Path, executor: str, workers: int | None, addre
 
 
 def _execute(executor, sweep: Sweep, items, on_rows, workers, address) -> None:
-    controllers = sweep.controllers
     plan = replace(sweep.plan, test_kill=os.environ.get(KILL_HOOK, ""))
+    execute_items(executor, plan, items, sweep.controllers, on_rows, workers, address)
+
+
+def execute_items(executor: str, plan: Plan, items: Sequence[Item], controllers: Sequence[str],
+                  on_rows: Callable[[list[dict[str, Any]]], None], workers: int | None = None,
+                  address: str | None = None, pool: LocalPool | None = None) -> None:  # fmt: skip
+    """Fly ``items`` of ``plan`` on ``executor``, each finished row handed to ``on_rows`` (the
+    one dispatch of every sweep, and of every trial of ``ppfc-mj tune``); ``pool``: a local
+    pool kept open between calls (``local`` only)."""
     if executor == "serial":
         run_serial(plan, items, controllers, on_rows)
     elif executor == "local":
-        run_local(plan, items, controllers, on_rows, workers)
+        run_local(plan, items, controllers, on_rows, workers, pool)
     elif executor == "threads":
         from ppfc_mj.sweep.thread_executor import run_threads
 
