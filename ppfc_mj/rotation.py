@@ -25,6 +25,8 @@ __all__ = [
     "body_to_euler_rates",
     "euler_to_rotation",
     "rotate",
+    "quat_mul",
+    "quat_exp",
     "euler_zyx_to_quat_wxyz",
     "quat_wxyz_to_euler_zyx",
     "quat_wxyz_to_matrix",
@@ -101,6 +103,27 @@ def rotate(rot, v0, v1, v2):
         rot[..., 1, 0] * v0 + rot[..., 1, 1] * v1 + rot[..., 1, 2] * v2,
         rot[..., 2, 0] * v0 + rot[..., 2, 1] * v1 + rot[..., 2, 2] * v2,
     )
+
+
+@law
+def quat_mul(aw, ax, ay, az, bw, bx, by, bz):
+    """The Hamilton product ``a (x) b`` of two quaternions (scalar first)."""
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+@law
+def quat_exp(wx, wy, wz):
+    """The unit quaternion of the rotation vector ``(wx, wy, wz)`` (rad): angle ``|w|`` about
+    ``w / |w|``; ``(1, 0, 0, 0)`` for ``w = 0``."""
+    angle = np.sqrt(wx * wx + wy * wy + wz * wz)
+    half = 0.5 * angle
+    s = np.sin(half) / np.maximum(angle, 1e-150)  # sin(|w|/2) / |w|, finite at w = 0
+    return np.cos(half), wx * s, wy * s, wz * s
 
 
 # --- array functions ---------------------------------------------------------------------------
