@@ -3,7 +3,7 @@
 Every ``import`` of every module counts, also those inside functions. Layers, lowest first::
 
     base       errors, _resources, registry, lawkit, rotation, jitkit
-    parts      reference | control | world      (independent of one another)
+    parts      reference | control | world | estimation   (independent of one another)
     scenario   schema, loading, formations
     build      scenario -> RunSpec
     sim        loop, backends, kernel, events, result
@@ -37,7 +37,7 @@ LAYERS: list[tuple[str, ...]] = [
         "ppfc_mj.jitkit",
         "ppfc_mj.provenance",
     ),
-    ("ppfc_mj.reference", "ppfc_mj.control", "ppfc_mj.world"),
+    ("ppfc_mj.reference", "ppfc_mj.control", "ppfc_mj.world", "ppfc_mj.estimation"),
     ("ppfc_mj.scenario",),
     ("ppfc_mj.build",),
     ("ppfc_mj.sim",),

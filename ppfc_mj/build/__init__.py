@@ -28,6 +28,7 @@ from ppfc_mj.build.checks import (
     check_reference,
     initial_formation_error,
 )
+from ppfc_mj.build.estimator import estimator_of
 from ppfc_mj.build.safety import obstacles_of, safety_params
 from ppfc_mj.build.schedule import schedule_of
 from ppfc_mj.control.base import (
@@ -41,6 +42,7 @@ from ppfc_mj.control.base import (
 from ppfc_mj.control.laws.funnel import Funnel
 from ppfc_mj.control.topology import Topology, TopologyError
 from ppfc_mj.errors import PlatformError, ScenarioError
+from ppfc_mj.estimation.filters import EstimatorSpec
 from ppfc_mj.reference.schedule import FormationSchedule
 from ppfc_mj.scenario import Scenario
 from ppfc_mj.scenario.schema.wind import MAX_ALTITUDE_M
@@ -48,6 +50,7 @@ from ppfc_mj.world.comm import ChannelSpec
 from ppfc_mj.world.effects import RunFacts, TruthEffect, build_effects
 from ppfc_mj.world.effects.downwash import Downwash
 from ppfc_mj.world.faults import RotorFault
+from ppfc_mj.world.imu import SensorParams
 from ppfc_mj.world.obstacles import Obstacle
 from ppfc_mj.world.platform import Platform
 from ppfc_mj.world.sensors import SensorModel, sensor_kinds
@@ -98,6 +101,8 @@ class RunSpec:
     downwash: Downwash | None = None  # truth.downwash (None: off)
     obstacles: tuple[Obstacle, ...] = ()  # static obstacles in the arena
     schedule: FormationSchedule | None = None  # formation_schedule (None: static offsets)
+    estimator: EstimatorSpec | None = None  # estimator.kind ekf | complementary (else None)
+    imu: SensorParams | None = None  # the sensors that estimator reads
 
     @property
     def filtered(self) -> bool:
@@ -189,6 +194,7 @@ def build(s: Scenario) -> RunSpec:
     facts = RunFacts(ph.timestep, s.seed, np.array([d.position for d in s.drones], dtype=float))
     _check_wind_altitude(s, facts.positions)
     effects = build_effects(s.truth.model_dump(), mass, inertia, facts)
+    estimated = estimator_of(s)
     return RunSpec(
         scenario=s,
         platforms=platforms,
@@ -211,6 +217,8 @@ def build(s: Scenario) -> RunSpec:
         downwash=downwash,
         obstacles=obstacles,
         schedule=schedule_of(s, offsets),
+        imu=None if estimated is None else estimated[0],
+        estimator=None if estimated is None else estimated[1],
     )
 
 

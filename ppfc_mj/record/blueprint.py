@@ -20,6 +20,7 @@ from ppfc_mj.record.layout import (
     NEAREST_PATH,
     TIMELINE,
     RecordingPlan,
+    estimate_parts,
     extra_series,
     pair_path,
     plan_recording,
@@ -231,6 +232,8 @@ def _details(result: RunResult, plan: RecordingPlan) -> rrb.Tabs:
         tabs.append(grid("eps", "transformed_error", "eps"))
     tabs += [grid(name, f"telemetry/{name}", name) for name in extra_series(result)]
     tabs += [grid(name, f"truth/{name}", f"{name} (truth)") for name in world_series(result)]
+    tabs += [grid(f"estimate ({part})", f"estimate/{part}", f"{part}: estimate, truth, 3 sigma")
+             for part, _, _ in estimate_parts(result)]  # fmt: skip
     return rrb.Tabs(*tabs, active_tab=0)
 
 

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ppfc_mj.control.base import REQUIRED_TELEMETRY  # every controller logs these
+from ppfc_mj.estimation.filters import ESTIMATES
 from ppfc_mj.sim.neighbours import ALL_PAIRS_MAX_DRONES, WATCHED_PER_DRONE
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES, RunResult
 
@@ -50,6 +51,8 @@ __all__ = [
     "FUNNEL_GROUP",
     "DETAIL_DRONES",
     "NEAREST_PATH",
+    "ESTIMATE_PARTS",
+    "estimate_parts",
     "RecordingPlan",
     "plan_recording",
     "drone_path",
@@ -75,7 +78,7 @@ def extra_series(result: RunResult) -> list[str]:
     """A controller's own telemetry (a PID's ``integral``, an SMC's ``sliding``...), logged under
     ``/telemetry/<name>/drone{i}``: every series that is neither the plant's, the world's nor the
     above."""
-    known = {*PLANT_SERIES, *WORLD_SERIES, *REQUIRED_TELEMETRY, *SHOWN_SERIES}
+    known = {*PLANT_SERIES, *WORLD_SERIES, *ESTIMATES, *REQUIRED_TELEMETRY, *SHOWN_SERIES}
     return [name for name in result.series if name not in known]
 
 
@@ -83,6 +86,17 @@ def world_series(result: RunResult) -> list[str]:
     """The world's truth the run logged (wind, downwash, message age: ``WORLD_SERIES``), under
     ``/truth/<name>/drone{i}``."""
     return [name for name in WORLD_SERIES if name in result.series]
+
+
+ESTIMATE_PARTS = (("position", "position", 1.0), ("velocity", "velocity", 1.0),
+                  ("attitude", "euler", 180.0 / np.pi))  # fmt: skip
+"""The estimator's views: (part, the truth's series, scale: attitude in degrees)."""
+
+
+def estimate_parts(result: RunResult) -> tuple[tuple[str, str, float], ...]:
+    """The parts the recording shows estimate beside truth for (none without an estimator),
+    under ``/estimate/<part>/drone{i}/<axis>``."""
+    return ESTIMATE_PARTS if "estimate_position" in result.series else ()
 
 
 def drone_path(i: int) -> str:

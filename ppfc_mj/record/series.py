@@ -13,6 +13,7 @@ from ppfc_mj.record.layout import (
     NEAREST_PATH,
     TIMELINE,
     RecordingPlan,
+    estimate_parts,
     extra_series,
     pair_name,
     pair_path,
@@ -135,6 +136,35 @@ _ROTOR_STYLE = _beside_style(
 )
 
 
+def _estimates(result: RunResult, sl: slice) -> dict[str, np.ndarray]:
+    """Per part: ``(k, axis, T, [truth, estimate, +3 sigma, -3 sigma])`` of the drones ``sl``
+    (the band is NaN where the estimator has no covariance: complementary)."""
+    logged, out = result.series, {}
+    var = {"position": "position", "velocity": "velocity", "attitude": "attitude"}
+    for part, truth, scale in estimate_parts(result):
+        est = logged[f"estimate_{truth}"][:, sl]
+        true = logged[truth][:, sl]
+        if part == "attitude":  # the estimate's angle unwrapped to the truth's
+            est = true + (est - true + np.pi) % (2 * np.pi) - np.pi
+        band = 3.0 * np.sqrt(logged[f"estimate_var_{var[part]}"][:, sl])
+        values = np.stack([true, est, est + band, est - band], axis=-1) * scale  # (T, k, 3, 4)
+        out[part] = _drone_major(values)
+    return out
+
+
+def _estimate_style(part: str, axis: str, unit: str, color: Any) -> Style:
+    names = [f"{axis} truth", f"{axis} estimate", f"+3 sigma ({unit})", f"-3 sigma ({unit})"]
+    band = light(color, 0.5)
+    return line_style(names, [dark(color), color, band, band], [3.0, 1.5, 1.0, 1.0])
+
+
+_ESTIMATE_STYLES = {
+    part: [_estimate_style(part, a, unit, AXIS_COLORS[k])
+           for k, a in enumerate(EULER if part == "attitude" else AXES)]
+    for part, unit in (("position", "m"), ("velocity", "m/s"), ("attitude", "deg"))
+}  # fmt: skip
+
+
 def _extra_style(name: str, width: int) -> Style:
     """``name_x, name_y, name_z`` for three values per drone, else ``name[k]``."""
     if width == 3:
@@ -178,6 +208,7 @@ def log_drone_series(sets: Sets, result: RunResult, drones: range) -> None:
     rotors = _drone_major(
         np.concatenate([result.rotor_command[:, sl], result.rotor_thrust[:, sl]], axis=-1)
     )
+    estimate = _estimates(result, sl)
     u1 = _drone_major(result.wrench[:, sl, :1])
     limits = result.thrust_limits if result.thrust_limits is not None and result.t.size else None
     for a, i in enumerate(drones):
@@ -195,6 +226,10 @@ def log_drone_series(sets: Sets, result: RunResult, drones: range) -> None:
         for name, values in truth.items():
             _series(sets, f"/truth/{name}/drone{i}", _extra_style(name, values.shape[-1]),
                     values[a])  # fmt: skip
+        for part, values in estimate.items():
+            for k, axis in enumerate(EULER if part == "attitude" else AXES):
+                _series(sets, f"/estimate/{part}/drone{i}/{axis}", _ESTIMATE_STYLES[part][k],
+                        values[a, k])  # fmt: skip
         _series(sets, f"/attitude/drone{i}", _ATTITUDE_STYLE, attitude[a])
         base = f"/rotors/drone{i}"
         _series(sets, base, _ROTOR_STYLE, rotors[a])

@@ -85,7 +85,8 @@ class Estimate:
 def _width(spec: RunSpec) -> int:
     """Logged values per drone and row."""
     widths = controller_class(spec.controller_kind).telemetry_widths
-    return sum(w for _, w in series_shapes(1, widths, spec.world_series).values())
+    shapes = series_shapes(1, widths, spec.world_series, spec.estimator is not None)
+    return sum(w for _, w in shapes.values())
 
 
 def _recording_extra(n: int) -> int:

@@ -77,7 +77,9 @@ def run(
     parts = make_parts(spec)
     parts.scene.reset()
     rng = np.random.default_rng(spec.scenario.seed)
-    if spec.scenario.controller.backend == "numba":
+    if spec.scenario.controller.backend == "numba" and spec.estimator is not None:
+        _estimator_notice(spec.estimator.kind)
+    if spec.scenario.controller.backend == "numba" and spec.estimator is None:
         from ppfc_mj.sim.compiled import CompiledBackend  # loads numba only when asked
 
         backend = CompiledBackend(parts, rng)  # compiles the kernel, or loads it from the cache
@@ -237,10 +239,21 @@ def _notice(why: str) -> None:
               file=sys.stderr, flush=True)  # fmt: skip
 
 
+def _estimator_notice(kind: str) -> None:
+    """One line on stderr (once per process): the compiled backend has no estimator yet."""
+    why = f"estimator.kind {kind}"
+    if why not in _NOTICES:
+        _NOTICES.add(why)
+        print(f"ppfc-mj: the compiled backend has no estimator ({why}): the numpy loop runs it",
+              file=sys.stderr, flush=True)  # fmt: skip
+
+
 def _engine(spec: RunSpec, on_step: Callable | None) -> str:
     """``controller.engine`` resolved: ``auto`` is the callback engine for the compiled backend
     where it can run (no per-step probe, MuJoCo's layout verified), else the loop."""
     ctrl = spec.scenario.controller
+    if spec.estimator is not None:  # the numpy loop flies the estimator (_estimator_notice)
+        return "loop"
     if ctrl.engine == "loop" or ctrl.backend != "numba":
         if ctrl.engine == "callback":
             _notice("controller.backend is numpy")

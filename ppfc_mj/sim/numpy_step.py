@@ -17,6 +17,7 @@ from ppfc_mj.control.base import Desired, Measurement, logged_telemetry, logged_
 from ppfc_mj.control.laws.composite import composite_arrays
 from ppfc_mj.reference.heading import slots
 from ppfc_mj.rotation import body_rates_to_euler_rates, euler_zyx_to_matrix
+from ppfc_mj.sim.estimation import Estimation
 from ppfc_mj.sim.events import Code
 from ppfc_mj.sim.neighbours import nearest_by_blocks, nearest_from_pairs, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts, composite_model
@@ -50,7 +51,9 @@ class NumpyStep:
         spec = parts.spec
         self.parts, self.inputs = parts, Inputs(spec, parts.plant.truth, rng)
         n, rows = spec.n_drones, spec.timing.n_rows
-        shapes = series_shapes(n, logged_telemetry(parts.controller), spec.world_series)
+        self.estimator = None if spec.estimator is None else Estimation(spec)
+        shapes = series_shapes(n, logged_telemetry(parts.controller), spec.world_series,
+                               self.estimator is not None)  # fmt: skip
         self.series_buffers = {
             name: np.full((rows, *shape), np.nan) for name, shape in shapes.items()
         }
@@ -122,6 +125,8 @@ class NumpyStep:
             *slots(ref, p.spec.offsets, inputs.motion_row(b)), np.full(n, ref[9]),
             np.full(n, ref[10]), np.full(n, ref[11]),
         )  # fmt: skip
+        if self.estimator is not None:
+            return self.estimator.measure(k // tm.every_ctrl, state), desired
         meas = measure(state, inputs.noise[b // tm.every_ctrl] if inputs.noisy else None)
         return meas, desired
 
@@ -196,6 +201,9 @@ class NumpyStep:
         out["nearest_partner"][row, :, 0] = self.partner
         for name in p.spec.world_series:  # the world's effects' values (Plant.world)
             out[name][row] = plant.world[name]
+        if self.estimator is not None:  # the estimate of the last control step
+            for name, value in self.estimator.logged.items():
+                out[name][row] = value
         for name, value in logged_values(p.controller).items():
             out[name][row] = value
         self.rows += 1

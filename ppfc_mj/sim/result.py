@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ppfc_mj.estimation.filters import ESTIMATES
+
 if TYPE_CHECKING:
     from ppfc_mj.build import RunSpec
     from ppfc_mj.scenario import Scenario
@@ -43,12 +45,15 @@ WORLD_SERIES: dict[str, int] = {
 
 
 def series_shapes(
-    n: int, telemetry_widths: Mapping[str, int], world: Sequence[str] = ()
+    n: int, telemetry_widths: Mapping[str, int], world: Sequence[str] = (), estimated: bool = False
 ) -> dict[str, tuple[int, int]]:
     """Per-row shape of every logged series of a run of ``n`` drones, in log order: the plant's,
-    the world series named in ``world`` (:data:`WORLD_SERIES` order), the telemetry."""
+    the world series named in ``world`` (:data:`WORLD_SERIES` order), the estimator's
+    (:data:`~ppfc_mj.estimation.filters.ESTIMATES`, where ``estimated``), the telemetry."""
     present = {name: w for name, w in WORLD_SERIES.items() if name in world}
-    return {name: (n, w) for name, w in {**PLANT_SERIES, **present, **telemetry_widths}.items()}
+    own = ESTIMATES if estimated else {}
+    widths = {**PLANT_SERIES, **present, **own, **telemetry_widths}
+    return {name: (n, w) for name, w in widths.items()}
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ from ppfc_mj.scenario.schema.controller import (
     PPFCConfig,
     SMCConfig,
 )
+from ppfc_mj.scenario.schema.estimator import EstimatorConfig
 from ppfc_mj.scenario.schema.faults import FaultConfig
 from ppfc_mj.scenario.schema.reference import PATH_CONFIGS, YAW_CONFIGS, ReferenceConfig
 from ppfc_mj.scenario.schema.safety import ObstacleConfig, SafetyFilterConfig
@@ -75,6 +76,7 @@ __all__ = [
     "SinusoidConfig",
     "TruthConfig",
     "SensorConfig",
+    "EstimatorConfig",
     "ReferenceConfig",
     "CommunicationConfig",
     "FaultConfig",
@@ -206,6 +208,7 @@ class Scenario(Strict):
     platform: PlatformConfig = PlatformConfig()
     truth: TruthConfig = TruthConfig()
     sensors: SensorConfig = SensorConfig()
+    estimator: EstimatorConfig = EstimatorConfig()  # sensors -> estimate (schema.estimator)
     reference: ReferenceConfig = ReferenceConfig()
     drones: tuple[DroneConfig, ...] = Field(min_length=1)
     topology: TopologyConfig
