@@ -60,6 +60,13 @@ def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) 
         help="controller.backend of every run (default numba, the compiled step)",
     )  # fmt: skip
     p.add_argument(
+        "--estimator",
+        choices=("ekf", "complementary"),
+        default=None,
+        help="each row also flies this estimator.kind and reports its cost against the same "
+        "loop without it (both on the numpy loop, the one that flies estimators)",
+    )
+    p.add_argument(
         "--world", action="store_true",
         help="every row with every world effect on (wind, downwash, a fault, a lossy channel)",
     )  # fmt: skip
@@ -98,6 +105,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     report = run_benchmark(
         args.drones, args.routes, args.steps, quick=args.quick, repeat=args.repeat, on_row=show,
         controller=args.controller, backend=args.backend, world=args.world,
+        estimator=args.estimator,
     )  # fmt: skip
     print_report(report, rows=False)
     if args.json is not None:

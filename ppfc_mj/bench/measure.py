@@ -28,10 +28,11 @@ EXIT_MEASURED, EXIT_MISSED = 0, 1
 
 def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
                        controller: str = "ppfc", world: bool = False,
-                       coupling: str | None = None, engine: str = "auto"):  # fmt: skip
+                       coupling: str | None = None, engine: str = "auto",
+                       estimator: str | None = None):  # fmt: skip
     """``n`` paper drones in a grid on the paper's helix, flown by ``controller`` on ``backend``
     with ``coupling`` (None: the build's) on ``engine`` (``controller.engine``), never stopped by
-    a breach; ``world``: :data:`WORLD`."""
+    a breach; ``world``: :data:`WORLD`; ``estimator``: ``estimator.kind`` (None: the truth)."""
     from ppfc_mj.api import parse_scenario
 
     ctrl = {"kind": controller, "backend": backend, "on_breach": "continue", "engine": engine}
@@ -43,8 +44,28 @@ def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
             "formation": {"kind": "grid", "count": n, "spacing": 1.0, "topology": "nearest"},
             "controller": ctrl if coupling is None else {**ctrl, "coupling": coupling},
             **(WORLD if world else {}),
+            **({"estimator": {"kind": estimator}} if estimator else {}),
         }
     )
+
+
+def _estimator_cost(n: int, route: str, k: int, controller: str, world: bool, kind: str,
+                    repeat: int) -> dict:  # fmt: skip
+    """The closed loop with the estimator ``kind`` and without it, alternately on the numpy loop
+    (the one that flies estimators), the fastest of ``repeat`` each: us per step and ratio."""
+    with_it = formation_scenario(n, route, k, "numpy", controller, world, estimator=kind)
+    without = formation_scenario(n, route, k, "numpy", controller, world)
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(closed_step_us(with_it)[0])
+        b.append(closed_step_us(without)[0])
+    fast_a, fast_b = min(a), min(b)
+    return {
+        "estimator": kind,
+        "estimator_us": round(fast_a, 2),
+        "estimator_base_us": round(fast_b, 2),
+        "estimator_ratio": round(fast_a / fast_b, 3),
+    }
 
 
 def controller_overrides(controller: str = "ppfc", backend: str = "numba") -> list[str]:
@@ -175,9 +196,11 @@ def run_benchmark(
     controller: str = "ppfc",
     backend: str = "numba",
     world: bool = False,
+    estimator: str | None = None,
 ) -> dict:
     """Measure; ``on_row`` sees each row as soon as it is measured (the rows take longest);
-    ``world``: the rows with every world effect on (:data:`WORLD`)."""
+    ``world``: the rows with every world effect on (:data:`WORLD`); ``estimator``: each row
+    also measures the closed loop with that ``estimator.kind`` against the loop without it."""
     from ppfc_mj.api import load_scenario
 
     rows = []
@@ -208,6 +231,8 @@ def run_benchmark(
                 "real_time_factor": round(s.physics.timestep / (closed * 1e-6), 1),
                 "status": result.status,
             }
+            if estimator:
+                row.update(_estimator_cost(n, route, k, controller, world, estimator, repeat))
             rows.append(row)
             if cb is not None:  # the callback engine's row: no recording measured
                 rtf = round(s.physics.timestep / (cb * 1e-6), 1)
@@ -218,7 +243,8 @@ def run_benchmark(
             if on_row is not None:
                 for r in rows[-2 if cb is not None else -1 :]:
                     on_row(r)
-    report: dict = {"controller": controller, "backend": backend, "world": world, "rows": rows}
+    report: dict = {"controller": controller, "backend": backend, "world": world, "rows": rows,
+                    "estimator": estimator}  # fmt: skip
     paper = ROOT / "scenarios" / "paper.yaml"
     overrides = controller_overrides(controller, backend)
     if paper.exists() and not quick:

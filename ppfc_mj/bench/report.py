@@ -5,12 +5,14 @@ from __future__ import annotations
 import textwrap
 
 TARGETS = {"ratio_n4": 2.5, "ratio_n64": 1.5, "recording_overhead": 0.20, "paper_end_to_end_s": 3.0,
-           "ratio_world_n4": 3.0, "callback_ratio_n4": 1.2, "callback_ratio_n64": 1.2}  # fmt: skip
+           "ratio_world_n4": 3.0, "callback_ratio_n4": 1.2, "callback_ratio_n64": 1.2,
+           "estimator_ratio_n4": 1.3}  # fmt: skip
 """Speed targets (upper limits): closed-loop over bare ``mj_step`` time per physics step at 4 and
 64 drones; ``write_recording()`` time over ``simulate()`` time of paper.yaml's 40 s run; seconds
 for ``ppfc-mj run scenarios/paper.yaml`` in a fresh process; with ``--world`` (every world
 effect on), closed loop over bare ``mj_step`` at 4 drones; the callback engine
-(``controller.engine: callback``) over bare ``mj_step`` at 4 and 64 drones."""
+(``controller.engine: callback``) over bare ``mj_step`` at 4 and 64 drones; with
+``--estimator``, the closed loop with the estimator over the same loop without it at 4 drones."""
 
 
 def _target(what: str, value: float, target: float, unit: str) -> dict:
@@ -45,6 +47,14 @@ def _targets(report: dict) -> dict:
                 what = f"callback engine ({name}) / bare mj_step time per step, {n} drones, {route}"
                 key, v = f"callback_ratio_n{n}", callback[(n, route)]["ratio"]
                 out[f"{key}_{route}"] = _target(what, v, TARGETS[key], "x")
+    for route in ("actuators", "wrench"):
+        r = rows.get((4, route))
+        if r is not None and "estimator_ratio" in r:
+            what = (f"closed loop with estimator.kind {r['estimator']} / without it (numpy "
+                    f"loop), 4 drones, {route} route")  # fmt: skip
+            out[f"estimator_ratio_n4_{route}"] = _target(
+                what, r["estimator_ratio"], TARGETS["estimator_ratio_n4"], "x"
+            )
     if "paper" in report and report["paper"]["recording_overhead"] is not None:
         steps = report["paper"]["steps"]
         what = (
@@ -79,11 +89,15 @@ _RUN_EXIT = {0: "safe", 1: "unsafe", 2: "bad input", 3: "diverged", 4: "internal
 def _format_row(r: dict) -> str:
     rec = "-" if r["recorded_us"] is None else f"{r['recorded_us']:.1f}"
     over = "-" if r["recording_overhead"] is None else f"{100 * r['recording_overhead']:.1f}"
+    est = ""
+    if "estimator_ratio" in r:
+        est = (f"  {r['estimator']}: {r['estimator_us']:.1f} us vs {r['estimator_base_us']:.1f} "
+               f"us without (numpy loop), {r['estimator_ratio']:.2f}x")  # fmt: skip
     return (
         f"{r['drones']:>4} {r['route']:<9} {r.get('engine', 'python'):<8} {r['bare_us']:>9.1f} "
         f"{r['closed_us']:>10.1f} "
         f"{r['ratio']:>6.2f} {r['closed_us'] / r['drones']:>8.2f} {rec:>11} {over:>7} "
-        f"{r['real_time_factor']:>7.1f}"
+        f"{r['real_time_factor']:>7.1f}{est}"
     )
 
 
