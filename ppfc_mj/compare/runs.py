@@ -185,7 +185,8 @@ def plan_comparison(
             if exc.key_path == "controller.kind":
                 raise CompareError(f"--controllers: {exc.reason}") from None
             raise
-        runs.append(ControllerRun(kind, spec.scenario.controller.backend, spec, kind + suffix))
+        backend = "numpy" if spec.estimator is not None else spec.scenario.controller.backend
+        runs.append(ControllerRun(kind, backend, spec, kind + suffix))  # numpy: the estimator's
     return Comparison(base, runs, notes=notes, filter=filter)
 
 

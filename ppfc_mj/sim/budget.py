@@ -106,7 +106,8 @@ def estimate(spec: RunSpec, *, recording: bool = True) -> Estimate:
     row_bytes = 8 * n * _width(spec)
     log = tm.n_rows * row_bytes
     s = spec.scenario
-    a, b, c = STEP_US[(s.controller.backend, s.physics.rotor_route)]
+    backend = "numpy" if spec.estimator is not None else s.controller.backend  # the estimator's
+    a, b, c = STEP_US[(backend, s.physics.rotor_route)]
     simulate = tm.n_steps * (a + b * n + c * n * n) * 1e-6
     other = BUILD_S[0] + BUILD_S[1] * n * n
     if recording:
