@@ -161,3 +161,19 @@ def test_a_short_real_run(monkeypatch, tmp_path, capsys):
         # Only consistency: on a shared 2-core machine a 300-step timing can come out either way.
         assert bare > 0 and closed > 0 and ratio == pytest.approx(closed / bare, rel=0.02)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_estimator_row_and_its_target(monkeypatch, tmp_path, capsys):
+    """``--estimator ekf``: a real short run of both loops (numpy), the ratio of the two, and
+    its target at 4 drones, naming what it measures."""
+    monkeypatch.chdir(tmp_path)
+    args = ["--drones", "4", "--routes", "wrench", "--steps", "100", "--repeat", "1", "--quick"]
+    code = bench.main([*args, "--backend", "numpy", "--estimator", "ekf", "--json", "b.json"])
+    out = capsys.readouterr().out
+    assert code == 0
+    row = json.loads((tmp_path / "b.json").read_text())["rows"][0]
+    assert row["estimator"] == "ekf" and row["estimator_us"] > 0 and row["estimator_base_us"] > 0
+    assert row["estimator_ratio"] == pytest.approx(
+        row["estimator_us"] / row["estimator_base_us"], rel=1e-2
+    )
+    assert "closed loop with estimator.kind ekf / without it (numpy loop), 4 drones" in out

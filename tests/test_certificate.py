@@ -62,6 +62,7 @@ def test_certificate_holds_when_the_funnel_is_small_enough():
     [
         ([], None),
         (["sensors.velocity_noise=0.01"], "sensors are noisy"),
+        (["estimator.kind=ekf"], "sees an estimate (estimator.kind ekf)"),
         (["controller.on_breach=continue"], "on_breach: continue"),
         (["physics.control_rate=500"], "every 2 physics steps"),
     ],

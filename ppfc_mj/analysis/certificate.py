@@ -215,6 +215,11 @@ def _caveats(spec: RunSpec) -> tuple[str, ...]:
             "the sensors are noisy: the funnel holds on measured errors, the true ones may lie "
             "outside it by the measurement error"
         )
+    if spec.estimator is not None:
+        out.append(
+            f"the controller sees an estimate (estimator.kind {spec.estimator.kind}): the funnel "
+            "holds on estimated errors, the true ones may lie outside it by the estimation error"
+        )
     if s.controller.on_breach == "continue":
         out.append(
             "on_breach: continue: after a breach the errors are outside their funnels and the "
