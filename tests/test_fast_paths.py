@@ -35,11 +35,13 @@ def run(name: str, *overrides: str):
 
 def logged_series(result) -> dict[str, tuple[int, int]]:
     """The series a run of its controller and world logs: the plant's, the world's, the
-    controller's telemetry (with the safety filter's series in a filtered run)."""
+    controller's telemetry (with the safety filter's series in a filtered run), the
+    estimator's."""
     widths = dict(controller_class(result.spec.controller_kind).telemetry_widths)
     if result.spec.filtered:  # the safety filter's series
         widths.update(dict.fromkeys(SAFETY_SERIES, 1))
-    return series_shapes(result.n_drones, widths, result.spec.world_series)
+    estimated = result.spec.estimator is not None  # the estimator's series
+    return series_shapes(result.n_drones, widths, result.spec.world_series, estimated)
 
 
 def event_keys(result) -> list[tuple]:
