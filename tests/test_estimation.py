@@ -125,13 +125,14 @@ def test_zero_noise_estimate_equals_truth(kind):
     assert worst < 1e-9
 
 
-def test_latency_compensation_removes_the_ramp_bias():
+@pytest.mark.parametrize("every", [5, 2])  # fixes 5 and 2 steps apart, 10 steps late
+def test_latency_compensation_removes_the_ramp_bias(every):
     delay, speed = 10, 0.5  # a fix 0.1 s late on a 0.5 m/s ramp: 5 cm behind
     bias = {}
     for compensate in (True, False):
         spec = _spec(delay=delay, compensate=compensate)
-        rows = _fly(spec, 10, 800, seed=4, velocity=speed)
-        bias[compensate] = np.mean([r["p"] for r in rows[400:]])  # truth - estimate, m
+        rows = _fly(spec, 10, 600, seed=4, velocity=speed, every=every)
+        bias[compensate] = np.mean([r["p"] for r in rows[300:]])  # truth - estimate, m
     lag = speed * delay * DT
     assert abs(bias[False] - lag) < 0.25 * lag, bias  # the estimate trails by v * latency
     assert abs(bias[True]) < 0.05 * lag, bias

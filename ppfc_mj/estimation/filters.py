@@ -8,8 +8,9 @@ state, ``drones[*]``) and see nothing else of the truth: only :class:`Readings`-
 (``accel``, ``gyro``, ``fix``, ``fix_ok``, ``att``, ``att_ok``).
 
 Latency: a fix of ``d`` control steps ago is compared with the estimate of then (a ring of the
-last ``d + 1`` estimates) and its correction applied now, with the current covariance (the
-delayed-state approximation; exact in the mean for a fix that is late by ``d`` steps).
+last ``d + 1`` estimates, each shifted by the corrections made since) and its correction applied
+now, with the current covariance (the delayed-state approximation; unbiased for a fix that is
+late by ``d`` steps).
 ``latency_compensation: false`` compares it with the estimate of now instead (a biased filter,
 kept to show the bias).
 """
@@ -145,6 +146,14 @@ class _Filter:
         lg["innovation_attitude"][...] = np.where(rd.att_ok[:, None] > 0, ra, np.nan)
         return y, ra
 
+    def _shift(self, dp: np.ndarray, dtheta: np.ndarray) -> None:
+        """Apply a correction made now to the stored estimates too: a later late fix is then
+        compared with the estimate of its time as corrected since (fixes closer together than
+        their latency are not counted twice)."""
+        self._ph += dp
+        e = np.stack(quat_exp(*dtheta.T), axis=-1)
+        self._qh[...] = np.stack(quat_mul(*np.moveaxis(self._qh, -1, 0), *e.T), axis=-1)
+
     def _finish(self, c: int, w: np.ndarray) -> Estimate:
         depth = len(self._ph)
         self._ph[c % depth], self._qh[c % depth] = self.p, self.q
@@ -196,10 +205,11 @@ class Ekf(_Filter):
         y, ra = self._innovations(c, rd)
         ok = rd.att_ok[:, None]
         kt, kb, A[0], A[1], A[2] = att_update(A[0], A[1], A[2], s.att_var, ok)
-        e = quat_exp(*(kt * ra).T)
-        self.q = np.stack(quat_mul(*self.q.T, *e), axis=-1)
+        dtheta = kt * ra
+        self.q = np.stack(quat_mul(*self.q.T, *quat_exp(*dtheta.T)), axis=-1)
         self.bg = self.bg + kb * ra
         out = kf_update(self.p, self.v, self.b, *P, y, s.fix_var, rd.fix_ok[:, None])
+        self._shift(out[0] - self.p, dtheta)
         self.p, self.v, self.b = out[0], out[1], out[2]
         P[...] = out[3:]
         lg = self.logged
@@ -230,10 +240,12 @@ class Complementary(_Filter):
             self.p = self.p + s.dt * self.v
         y, ra = self._innovations(c, rd)
         ok = rd.att_ok[:, None]
-        e = quat_exp(*(ok * self.ka * ra).T)
-        self.q = np.stack(quat_mul(*self.q.T, *e), axis=-1)
+        dtheta = ok * self.ka * ra
+        self.q = np.stack(quat_mul(*self.q.T, *quat_exp(*dtheta.T)), axis=-1)
         self.bg = self.bg - ok * self.ki * ra
-        self.p, self.v = cf_update(self.p, self.v, y, self.kp, self.kv, rd.fix_ok[:, None])
+        p, self.v = cf_update(self.p, self.v, y, self.kp, self.kv, rd.fix_ok[:, None])
+        self._shift(p - self.p, dtheta)
+        self.p = p
         return self._finish(c, w)
 
 
