@@ -185,3 +185,19 @@ def test_duration_sets_the_steps_of_every_row_and_set_reaches_every_run(fake, ca
     code, _ = bench_main(capsys, "--routes", "wrench", "--quick", "--steps", "300",
                          "--duration", "0.25", "-o", str(target), "--force")  # fmt: skip
     assert {r["steps"] for r in json.loads(target.read_text())["rows"]} == {300}
+
+
+def test_the_estimator_row_and_its_target(monkeypatch, tmp_path, capsys):
+    """``--estimator ekf``: a real short run of both loops (numpy), the ratio of the two, and
+    its target at 4 drones, naming what it measures."""
+    monkeypatch.chdir(tmp_path)
+    args = ["--drones", "4", "--routes", "wrench", "--steps", "100", "--repeat", "1", "--quick"]
+    code = bench.main([*args, "--backend", "numpy", "--estimator", "ekf", "-o", "b.json"])
+    out = capsys.readouterr().out
+    assert code == 0
+    row = json.loads((tmp_path / "b.json").read_text())["rows"][0]
+    assert row["estimator"] == "ekf" and row["estimator_us"] > 0 and row["estimator_base_us"] > 0
+    assert row["estimator_ratio"] == pytest.approx(
+        row["estimator_us"] / row["estimator_base_us"], rel=1e-2
+    )
+    assert "closed loop with estimator.kind ekf / without it (numpy loop), 4 drones" in out

@@ -3,7 +3,7 @@
 Every ``import`` of every module counts, also those inside functions. Layers, lowest first::
 
     base       errors, _resources, registry, lawkit, rotation, jitkit
-    parts      reference | control | world      (independent of one another)
+    parts      reference | control | world | estimation   (independent of one another)
     scenario   schema, loading, formations
     runspec    scenario -> RunSpec
     sim        loop, backends, kernel, events, result
@@ -39,7 +39,7 @@ LAYERS: list[tuple[str, ...]] = [
         "ppfc_mj.provenance",
         "ppfc_mj.arguments",
     ),
-    ("ppfc_mj.reference", "ppfc_mj.control", "ppfc_mj.world"),
+    ("ppfc_mj.reference", "ppfc_mj.control", "ppfc_mj.world", "ppfc_mj.estimation"),
     ("ppfc_mj.scenario",),
     ("ppfc_mj.runspec",),
     ("ppfc_mj.sim",),

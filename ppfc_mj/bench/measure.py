@@ -29,10 +29,11 @@ EXIT_MEASURED, EXIT_MISSED = 0, 1
 def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
                        controller: str = "ppfc", world: bool = False,
                        coupling: str | None = None, engine: str = "auto",
-                       overrides: Sequence[str] = ()):  # fmt: skip
+                       overrides: Sequence[str] = (), estimator: str | None = None):  # fmt: skip
     """``n`` paper drones in a grid on the paper's helix, flown by ``controller`` on ``backend``
     with ``coupling`` (None: the build's) on ``engine`` (``controller.engine``), never stopped by
-    a breach; ``world``: :data:`WORLD`; ``overrides``: ``KEY=VALUE`` as ``--set`` spells them."""
+    a breach; ``world``: :data:`WORLD`; ``overrides``: ``KEY=VALUE`` as ``--set`` spells them;
+    ``estimator``: ``estimator.kind`` (None: the truth)."""
     from ppfc_mj.api import parse_scenario
     from ppfc_mj.scenario.load import apply_assignments
 
@@ -44,9 +45,30 @@ def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
         "formation": {"kind": "grid", "count": n, "spacing": 1.0, "topology": "nearest"},
         "controller": ctrl if coupling is None else {**ctrl, "coupling": coupling},
         **(WORLD if world else {}),
+        **({"estimator": {"kind": estimator}} if estimator else {}),
     })  # fmt: skip
     apply_assignments(data, overrides, "the benchmark's generated grid")
     return parse_scenario(data)
+
+
+def _estimator_cost(n: int, route: str, k: int, controller: str, world: bool, kind: str,
+                    repeat: int, overrides: Sequence[str] = ()) -> dict:  # fmt: skip
+    """The closed loop with the estimator ``kind`` and without it, alternately on the numpy loop
+    (the one that flies estimators), the fastest of ``repeat`` each: us per step and ratio."""
+    with_it = formation_scenario(n, route, k, "numpy", controller, world,
+                                 overrides=overrides, estimator=kind)  # fmt: skip
+    without = formation_scenario(n, route, k, "numpy", controller, world, overrides=overrides)
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(closed_step_us(with_it)[0])
+        b.append(closed_step_us(without)[0])
+    fast_a, fast_b = min(a), min(b)
+    return {
+        "estimator": kind,
+        "estimator_us": round(fast_a, 2),
+        "estimator_base_us": round(fast_b, 2),
+        "estimator_ratio": round(fast_a / fast_b, 3),
+    }
 
 
 def controller_overrides(controller: str = "ppfc", backend: str = "numba") -> list[str]:
@@ -181,11 +203,13 @@ def run_benchmark(
     seed: int | None = None,
     duration: float | None = None,
     overrides: Sequence[str] = (),
+    estimator: str | None = None,
 ) -> dict:
     """Measure; ``on_row`` sees each row as soon as it is measured (the rows take longest);
     ``world``: the rows with every world effect on (:data:`WORLD`); ``seed`` and
     ``overrides`` (``KEY=VALUE``) change every run; ``duration`` (s) sets the physics steps of
-    every row unless ``steps`` does, and the paper run's duration."""
+    every row unless ``steps`` does, and the paper run's duration; ``estimator``: each row also
+    measures the closed loop with that ``estimator.kind`` against the loop without it."""
     from ppfc_mj.api import load_scenario
 
     sets = [*(["seed=" + str(seed)] if seed is not None else []), *overrides]
@@ -221,6 +245,8 @@ def run_benchmark(
                 "real_time_factor": round(s.physics.timestep / (closed * 1e-6), 1),
                 "status": result.status,
             }
+            if estimator:
+                row.update(_estimator_cost(n, route, k, controller, world, estimator, repeat, sets))
             rows.append(row)
             if cb is not None:  # the callback engine's row: no recording measured
                 rtf = round(s.physics.timestep / (cb * 1e-6), 1)
@@ -231,7 +257,8 @@ def run_benchmark(
             if on_row is not None:
                 for r in rows[-2 if cb is not None else -1 :]:
                     on_row(r)
-    report: dict = {"controller": controller, "backend": backend, "world": world, "rows": rows}
+    report: dict = {"controller": controller, "backend": backend, "world": world, "rows": rows,
+                    "estimator": estimator}  # fmt: skip
     paper = ROOT / "scenarios" / "paper.yaml"
     overrides = [*controller_overrides(controller, backend), *sets]
     if duration is not None:

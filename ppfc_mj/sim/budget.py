@@ -100,7 +100,8 @@ class Estimate:
 def _width(spec: RunSpec) -> int:
     """Logged values per drone and row."""
     widths = controller_class(spec.controller_kind).telemetry_widths
-    return sum(w for _, w in series_shapes(1, widths, spec.world_series).values())
+    shapes = series_shapes(1, widths, spec.world_series, spec.estimator is not None)
+    return sum(w for _, w in shapes.values())
 
 
 def _recording_extra(n: int) -> int:
@@ -120,7 +121,8 @@ def estimate(spec: RunSpec, *, recording: bool = True) -> Estimate:
     row_bytes = 8 * n * _width(spec)
     log = tm.n_rows * row_bytes
     s = spec.scenario
-    a, b, c = STEP_US[(s.controller.backend, s.physics.rotor_route)]
+    backend = "numpy" if spec.estimator is not None else s.controller.backend  # the estimator's
+    a, b, c = STEP_US[(backend, s.physics.rotor_route)]
     simulate = tm.n_steps * (a + b * n + c * n * n) * 1e-6
     other = BUILD_S[0] + BUILD_S[1] * n * n
     if recording:
