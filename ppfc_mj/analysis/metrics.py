@@ -6,8 +6,8 @@ Definitions (also in ``docs/scenarios.md``):
 * ``mse_attitude_rad2``: the same for ``Xi - Xi_d`` (desired = the command-filtered attitude,
   what the attitude law tracks); ``mse_attitude_command_rad2`` against the roll and pitch the
   position law asks for, before the command filter (it adds the filter's lag).
-* ``*_steady``: the same from ``metrics.steady_after`` seconds on (the start-up transient
-  dominates whole-run averages).
+* ``*_steady``: the same from ``metrics.steady_after`` seconds on (default: 10 s, or the last
+  half of a run shorter than 20 s; the start-up transient dominates whole-run averages).
 * ``rms_position_steady_m``: root mean square over drones and logged samples of the position
   error *norm* ``|X - X_d|`` in the steady window: the number "steady error" means in comparisons
   and tuning objectives. ``peak_position_error_transient_m``: the largest error norm of any drone
@@ -67,7 +67,8 @@ def summarize(result: RunResult) -> dict[str, Any]:
     t = result.t
     pos_err = result.position_error
     att_err = _wrap(result.euler - result.euler_desired)
-    steady = t >= s.metrics.steady_after
+    steady_after = s.metrics.steady_start(s.duration)
+    steady = t >= steady_after
     err_norm = np.linalg.norm(pos_err, axis=2).max(axis=1) if t.size else np.zeros(0)
     outside = np.flatnonzero(err_norm > s.metrics.settling_band)
     if t.size == 0 or (outside.size and outside[-1] == t.size - 1):
@@ -133,7 +134,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "mean_thrust_n": _f(np.nanmean(thrust)) if thrust.size else None,
         "convergence_time_s": convergence,
         "settling_band_m": s.metrics.settling_band,
-        "steady_after_s": s.metrics.steady_after,
+        "steady_after_s": steady_after,
         "observer_error_position": _observer_error(result, steady, "position"),
         "observer_error_attitude": _observer_error(result, steady, "attitude"),
         "network_output_max": {

@@ -28,6 +28,7 @@ from ppfc_mj.build.checks import (
     check_reference,
     initial_formation_error,
 )
+from ppfc_mj.build.design import disturbance_bound
 from ppfc_mj.build.safety import obstacles_of, safety_params
 from ppfc_mj.build.schedule import schedule_of
 from ppfc_mj.control.base import (
@@ -164,7 +165,8 @@ def build(s: Scenario) -> RunSpec:
     kind = s.controller.kind
     cls = _controller(s)
     try:
-        params = cls.params_from({**s.controller.model_dump(), "coupling": coupling})
+        design = {"coupling": coupling, "disturbance_bound": disturbance_bound(s, ref, mass)}
+        params = cls.params_from({**s.controller.model_dump(), **design})
     except ValueError as exc:
         raise _err(s, "controller", str(exc)) from None
     except Exception as exc:  # a user's controller (module:Class) failed to read its block

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ppfc_mj.claims import measure as m
+from ppfc_mj.claims.versus import versus_rows
 
 if TYPE_CHECKING:
     from ppfc_mj.claims.runs import ClaimRuns
@@ -242,7 +243,7 @@ def _table3(runs: ClaimRuns) -> list[dict[str, Any]]:
     t0 = m.mse_window_start(r, 0.005)
     out.append(_row(
         "table3_mse_position", t3, "MSE for position tracking, \"average squared error over time\"",
-        "0.005 m^2", f"{_g(mse, 3, 'm^2')} (from 5 s on {_g(steady, 2)})",
+        "0.005 m^2", f"{_g(mse, 3, 'm^2')} (from {_g(s['steady_after_s'])} s on {_g(steady, 2)})",
         f"{PAPER_RUN}; mean over drones, axes and all logged samples of (X - X_d)^2",
         _within(mse, 0.005),
         "the paper does not define its window; the whole-run mean is dominated by the 2 m start "
@@ -253,7 +254,8 @@ def _table3(runs: ClaimRuns) -> list[dict[str, Any]]:
     ma, mc = s["mse_attitude_rad2"], s.get("mse_attitude_command_rad2")
     out.append(_row(
         "table3_mse_attitude", t3, "MSE for attitude tracking", "0.003 rad^2",
-        f"{_g(ma, 3, 'rad^2')} (against the unfiltered command {_g(mc, 3)}; from 5 s on "
+        f"{_g(ma, 3, 'rad^2')} (against the unfiltered command {_g(mc, 3)}; from "
+        f"{_g(s['steady_after_s'])} s on "
         f"{_g(s['mse_attitude_steady_rad2'], 2)})",
         f"{PAPER_RUN}; mean over drones, axes and samples of (Xi - Xi_d)^2, Xi_d command-filtered",
         _within(ma, 0.003),
@@ -320,42 +322,8 @@ def _safety_condition(runs: ClaimRuns) -> dict[str, Any]:
 
 
 def _comparison(runs: ClaimRuns) -> list[dict[str, Any]]:
-    rows = {run.kind: run.row for run in runs.comparison.runs if run.row}
-    p = rows.get("ppfc") or {}
-    others = [k for k in rows if k != "ppfc"]
-    sec = "Discussion (vs PID / SMC)"
-    how = (
-        "ppfc-mj compare scenarios/paper_safe.yaml --controllers ppfc pid smc (same start, "
-        "truth, on_breach: continue; baseline gains from the PPF law's linearized poles)"
-    )
-    br = "; ".join(f"{k} {rows[k]['funnel_breaches']} ({_g(rows[k]['max_funnel_ratio'])})"
-                   for k in rows)  # fmt: skip
-    bounds_ok = bool(p) and p["funnel_breaches"] == 0 and all(
-        rows[k]["funnel_breaches"] > 0 for k in others)  # fmt: skip
-    dist = ", ".join(f"{k} {_g(rows[k]['min_distance_m'], 3, 'm')}" for k in rows)
-    err = "; ".join(f"{k} {_g(rows[k]['final_position_error_m'], 2, 'm')}" for k in rows)
-    pe = p.get("final_position_error_m")
-    adapt_ok = pe is not None and all(
-        (rows[k]["final_position_error_m"] or np.inf) > pe for k in others)  # fmt: skip
-    return [
-        _row("vs_pid_smc_bounds", sec,
-             "\"Compared to ... PID or sliding mode control, this approach offers guaranteed "
-             "safety bounds\"", "PPF bounded, baselines not",
-             f"funnel breaches (max |E|/rho): {br}",
-             how, bounds_ok,
-             ("only the PPF law keeps every formation error in its funnel" if bounds_ok else
-              "the funnel result does not separate the controllers")
-             + f"; but the distances are not better: min distance {dist}",
-             {"rows": rows}, shortened=runs.shortened),
-        _row("vs_pid_smc_adaptation", sec,
-             "\"... and better adaptation to unknown dynamics\"", "smaller error under the "
-             "uncertainty", f"largest position error from 5 s on: {err}",
-             how, adapt_ok,
-             "the observer cancels the 0.1 sin t force and the drag; the baselines have no "
-             "disturbance estimate" if adapt_ok else "a baseline tracks as well",
-             {"final_position_error_m": {k: rows[k]["final_position_error_m"] for k in rows}},
-             shortened=runs.shortened),
-    ]  # fmt: skip
+    by_scenario = {"paper_safe": runs.comparison, **runs.adaptation}
+    return versus_rows(by_scenario, runs.shortened, _row)
 
 
 def _scale(runs: ClaimRuns) -> dict[str, Any]:

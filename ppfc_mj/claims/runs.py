@@ -13,11 +13,15 @@ if TYPE_CHECKING:
     from ppfc_mj.compare import Comparison
     from ppfc_mj.sim.result import RunResult
 
-__all__ = ["ClaimRuns", "fly_claims", "PAPER", "PAPER_SAFE", "BASELINES", "QUICK_DURATION_S"]
+__all__ = ["ClaimRuns", "fly_claims", "PAPER", "PAPER_SAFE", "BASELINES", "QUICK_DURATION_S",
+           "ADAPTATION_SCENARIOS"]  # fmt: skip
 
 PAPER = "paper"  # the paper's setting (rho0 = 2.5: the literal 2 is singular)
 PAPER_SAFE = "paper_safe"  # the comparison's scenario (rho0 = 2.75)
 BASELINES = ("ppfc", "pid", "smc")  # the paper compares with PID and sliding-mode control
+ADAPTATION_SCENARIOS = ("realistic", "harsh_disturbance", "windy")
+"""Where the comparison rows are measured besides paper_safe (limited rotors and motor lag; a
+stronger disturbance; wind), each with the ablations of ``compare --ablations``."""
 QUICK_DURATION_S = 2.0  # --quick without --duration
 
 
@@ -34,6 +38,7 @@ class ClaimRuns:
     duration_s: float | None
     quick: bool
     wall_s: dict[str, float] = field(default_factory=dict)
+    adaptation: dict[str, Comparison] = field(default_factory=dict)  # ADAPTATION_SCENARIOS
 
     @property
     def shortened(self) -> bool:
@@ -85,8 +90,17 @@ def fly_claims(
     t0 = time.perf_counter()
     note(f"compare: flying {PAPER_SAFE} with {', '.join(BASELINES)}")
     comparison = compare_controllers(scenario_file(PAPER_SAFE), list(BASELINES),
-                                     duration=duration_s, keep_results=True)  # fmt: skip
+                                     duration=duration_s, keep_results=True,
+                                     ablations=True)  # fmt: skip
     wall["compare"] = round(time.perf_counter() - t0, 2)
+    adaptation = {}
+    for name in ADAPTATION_SCENARIOS:
+        t0 = time.perf_counter()
+        note(f"compare: flying {name} with {', '.join(BASELINES)} and their ablations")
+        adaptation[name] = compare_controllers(scenario_file(name), list(BASELINES),
+                                               duration=duration_s, keep_results=False,
+                                               ablations=True)  # fmt: skip
+        wall[f"compare_{name}"] = round(time.perf_counter() - t0, 2)
     t0 = time.perf_counter()
     sizes = QUICK_SIZES if quick or duration_s is not None else SIZES
     note(f"scale: timing inverse against distributed coupling at {', '.join(map(str, sizes))} "
@@ -97,4 +111,5 @@ def fly_claims(
                               f"distributed {r['distributed_us']} us, bare {r['bare_us']} us"),
     )  # fmt: skip
     wall["scale"] = round(time.perf_counter() - t0, 2)
-    return ClaimRuns(paper, no_net, comparison, singular, scale, duration_s, quick, wall)
+    return ClaimRuns(paper, no_net, comparison, singular, scale, duration_s, quick, wall,
+                     adaptation)  # fmt: skip

@@ -27,7 +27,9 @@ COLUMNS = (
     Column("max_funnel_ratio", "max |E|/rho", "", ".3f"),
     Column("funnel_breaches", "breaches", "", "d"),
     Column("collisions", "contacts", "", "d"),
-    Column("final_position_error_m", "steady err", "m", ".3f"),
+    Column("peak_position_error_transient_m", "transient peak", "m", ".3f"),
+    Column("final_position_error_m", "steady max", "m", ".3f"),
+    Column("rms_position_steady_m", "steady RMS", "m", ".4f"),
     Column("peak_rotor_command_n", "peak rotor", "N", ".1f"),
     Column("safety_filter", "filter"),
     Column("filter_acted_fraction", "filter acted", "", ".3f"),
@@ -38,7 +40,8 @@ pair as ``min_distance_pair`` and ``min_distance_time_s``, plus status, backend 
 SUMMARY_KEYS = (
     "status", "mse_position_m2", "mse_attitude_rad2", "mean_thrust_n", "convergence_time_s",
     "min_distance_m", "min_distance_pair", "min_distance_time_s", "max_funnel_ratio",
-    "funnel_breaches", "collisions", "final_position_error_m", "safe", "wall_time_s",
+    "funnel_breaches", "collisions", "peak_position_error_transient_m",
+    "final_position_error_m", "rms_position_steady_m", "steady_after_s", "safe", "wall_time_s",
     "safety_filter", "filter_acted_fraction", "filter_correction_max_ms2",
 )  # fmt: skip
 VERDICT = {True: "SAFE", False: "UNSAFE", None: "UNKNOWN"}

@@ -59,6 +59,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="the safety filter for every run: none, cbf, or both (each controller twice, rows "
         "KIND and KIND+cbf; same scenario and seed); default: the scenario's safety_filter",
     )  # fmt: skip
+    p.add_argument(
+        "--ablations", action="store_true",
+        help="also fly ppfc without its observer and networks (row ppfc-no-estimators) and "
+        "each baseline with the PPF law's disturbance observer (rows KIND+observer): the law "
+        "apart from the estimators",
+    )  # fmt: skip
     p.add_argument("--no-record", action="store_true", help="skip DIR/compare.rrd")
     p.add_argument("--force", action="store_true", help="overwrite an earlier compare in --out")
     p.add_argument(
@@ -76,7 +82,7 @@ def run_from_args(args: argparse.Namespace) -> int:
 
     comparison = plan_comparison(
         args.scenario, args.controllers, overrides=args.overrides, seed=args.seed,
-        duration=args.duration, filter=args.filter,
+        duration=args.duration, filter=args.filter, ablations=args.ablations,
     )  # fmt: skip
     limit = available_memory()
     for run in comparison.runs:  # one run at a time is in memory (each is reduced to its trace)

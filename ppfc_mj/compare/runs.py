@@ -24,6 +24,7 @@ __all__ = [
     "COMPARE_FILES",
     "PER_CONTROLLER",
     "FILTERS",
+    "ABLATIONS",
     "CompareError",
     "ControllerRun",
     "Comparison",
@@ -47,6 +48,17 @@ FILTERS = {
 }
 """``--filter``: the runs of each controller, as (label suffix, overrides after
 :data:`PER_CONTROLLER`); without ``--filter`` one run with the scenario's own setting."""
+ABLATIONS = {
+    "ppfc": (("-no-estimators", ("controller.observer.enabled=false",
+                                 "controller.network.enabled=false")),),
+    "pid": (("+observer", ("controller.pid.observer=true",)),),
+    "smc": (("+observer", ("controller.smc.observer=true",)),),
+    "geometric": (("+observer", ("controller.geometric.observer=true",)),),
+}  # fmt: skip
+"""``--ablations``: the extra run of each controller after its own, as (label suffix,
+overrides): the PPF law without its observer and networks, each baseline with the PPF law's
+position disturbance observer (the same law and gain). It separates the law from the
+estimators."""
 
 
 class CompareError(PpfcError):
@@ -92,6 +104,7 @@ class Comparison:
     interrupted: bool = False
     notes: list[str] = field(default_factory=list)  # e.g. a controller moved to numpy
     filter: str | None = None  # --filter: none, cbf, both; None the scenario's own setting
+    ablations: bool = False  # --ablations: each controller's ABLATIONS run too
 
     @property
     def finished(self) -> list[ControllerRun]:
@@ -116,6 +129,9 @@ class Comparison:
             "duration_s": s.duration, "n_drones": s.n_drones, "overrides": list(s.overrides),
             "per_controller_overrides": list(PER_CONTROLLER),
             "filter": self.filter,
+            "ablations": self.ablations,
+            "ablation_overrides": {k + s: list(a) for k, rows in ABLATIONS.items()
+                                   for s, a in rows} if self.ablations else {},
             "filter_overrides": {"KIND" + suffix: list(extra) for suffix, extra in
                                  FILTERS.get(self.filter or "", ())},
             "controllers": [r.label for r in self.runs],
@@ -140,9 +156,11 @@ def plan_comparison(
     seed: int | None = None,
     duration: float | None = None,
     filter: str | None = None,
+    ablations: bool = False,
 ) -> Comparison:
     """Read and build the scenario once per controller (twice with ``filter="both"``: without
-    and with the safety filter, labels ``KIND`` and ``KIND+cbf``); nothing flies yet.
+    and with the safety filter, labels ``KIND`` and ``KIND+cbf``; with ``ablations`` each
+    controller's :data:`ABLATIONS` run after its own); nothing flies yet.
 
     Args:
         controllers: kinds (shipped names or ``module:Class``); ``None`` = every shipped kind.
@@ -170,7 +188,12 @@ def plan_comparison(
         raise CompareError(f"--controllers: {', '.join(twice)} named twice")
     base = read_scenario(path, overrides).with_overrides(seed=seed, duration=duration)
     runs, notes = [], []
-    for kind, (suffix, chosen) in ((k, v) for k in kinds for v in variants):
+
+    def variants_of(kind: str) -> list[tuple[str, tuple[str, ...]]]:
+        extra = ABLATIONS.get(kind, ()) if ablations else ()
+        return [*variants, *((s + f, (*c, *a)) for s, a in extra for f, c in variants)]
+
+    for kind, (suffix, chosen) in ((k, v) for k in kinds for v in variants_of(k)):
         extra = [*(p.format(kind=kind) for p in PER_CONTROLLER), *chosen]
         try:
             s = read_scenario(path, [*overrides, *extra])
@@ -186,7 +209,7 @@ def plan_comparison(
                 raise CompareError(f"--controllers: {exc.reason}") from None
             raise
         runs.append(ControllerRun(kind, spec.scenario.controller.backend, spec, kind + suffix))
-    return Comparison(base, runs, notes=notes, filter=filter)
+    return Comparison(base, runs, notes=notes, filter=filter, ablations=ablations)
 
 
 def fly(
@@ -241,10 +264,17 @@ def compare_controllers(
     duration: float | None = None,
     keep_results: bool = True,
     filter: str | None = None,
+    ablations: bool = False,
 ) -> Comparison:
     """:func:`plan_comparison` and :func:`fly`: the Python API of ``ppfc-mj compare``."""
     comparison = plan_comparison(
-        path, controllers, overrides=overrides, seed=seed, duration=duration, filter=filter
+        path,
+        controllers,
+        overrides=overrides,
+        seed=seed,
+        duration=duration,
+        filter=filter,
+        ablations=ablations,
     )
     return fly(comparison, keep_results=keep_results)
 

@@ -21,7 +21,7 @@ from typing import Any
 
 from ppfc_mj.control.base import CompiledController, required_telemetry_fields
 from ppfc_mj.control.laws.attitude import rigid_body_torque
-from ppfc_mj.control.laws.cascade import projected_thrust
+from ppfc_mj.control.laws.cascade import cascade_thrust
 from ppfc_mj.control.laws.command_filter import filter_step
 from ppfc_mj.control.laws.coupling import (
     SparseCoupling,
@@ -31,6 +31,12 @@ from ppfc_mj.control.laws.coupling import (
     lu_solve3,
 )
 from ppfc_mj.control.laws.funnel import funnel_value
+from ppfc_mj.control.laws.observer import (
+    discrete_gain,
+    observer_advance,
+    thrust_accel,
+)
+from ppfc_mj.control.laws.observer import observer_estimate as ndo_estimate
 from ppfc_mj.control.laws.position import desired_roll_pitch, limit_thrust_vector, virtual_input
 from ppfc_mj.control.safety.compiled import filter_on, safe_change
 from ppfc_mj.jitkit import Layout, fv1, fv2, iv1, iv2
@@ -50,13 +56,15 @@ __all__ = [
     "no_state",
     "compiled_controller",
     "safe_flyable",
+    "observer_estimate",
+    "observer_commit",
 ]
 
 
 class Param(IntEnum):
     """Scalars in ``Field.PAR``."""
 
-    DT, GRAVITY, MAX_TAN, FILT_WN, FILT_ZETA = range(5)
+    DT, GRAVITY, MAX_TAN, FILT_WN, FILT_ZETA, THRUST_MAP, OBS_ON, OBS_GAIN = range(8)
 
 
 class IntParam(IntEnum):
@@ -76,6 +84,7 @@ class Field(IntEnum):
     RATE_D, ACCEL_D, ALPHA = range(25, 28)
     SAFE_PAR, SAFE_DRONES, SAFE_OBSTACLES, SAFE_ROWS, SAFE_LAM, SAFE_WORK = range(28, 34)
     FILTER_CORRECTION, FILTER_ACTIVE, BARRIER_MIN, FILTER_STATUS, FILTER_SOURCE = range(34, 39)
+    LIMITED, OBS_XI, OBS_DHAT = range(39, 42)  # thrust vector cut (1/0); the observer's xi, D_hat
 
 
 class IntField(IntEnum):
@@ -131,6 +140,8 @@ def pack(
     par = b.fv(fields.PAR)
     par[Param.DT], par[Param.GRAVITY], par[Param.MAX_TAN] = ctrl.dt, ctrl.gravity, ctrl.max_tan
     par[Param.FILT_WN], par[Param.FILT_ZETA] = s.filter_frequency, s.filter_damping
+    par[Param.THRUST_MAP], par[Param.OBS_ON] = s.thrust_code, float(s.observer)
+    par[Param.OBS_GAIN] = discrete_gain(s.observer_gain, ctrl.dt)
     b.iv(IntField.PAR)[IntParam.N] = n
     b.iv(IntField.PAR)[IntParam.DISTRIBUTED] = distributed
     for field, value in (
@@ -205,10 +216,43 @@ def safe_flyable(i, ux, uy, uz, mass, min_uz, max_tan, pos, vel, cf, ci):
 
 
 @compiled_part
+def observer_estimate(i, vel, first, cf, ci):
+    """Drone ``i``'s position disturbance estimate ``D_hat = K_d (v - xi)`` (zeros with the
+    observer off; ``xi(0) = v(0)`` on the first step), kept for :func:`observer_commit`."""
+    xi, d_hat = fv2(cf, ci, Field.OBS_XI, 3), fv2(cf, ci, Field.OBS_DHAT, 3)
+    par = fv1(cf, ci, Field.PAR)
+    if par[Param.OBS_ON] == 0.0:
+        return 0.0, 0.0, 0.0
+    for k in range(3):
+        if first:
+            xi[i, k] = vel[i, k]
+        d_hat[i, k] = ndo_estimate(par[Param.OBS_GAIN], vel[i, k], xi[i, k])
+    return d_hat[i, 0], d_hat[i, 1], d_hat[i, 2]
+
+
+@compiled_part
+def observer_commit(applied, rot, cf, ci):
+    """``commit`` of the observer: ``xi += dt (U1 R e3 / m - g e3 + D_hat)`` with the applied
+    thrust and the measured ``R e3`` (nothing with the observer off)."""
+    par = fv1(cf, ci, Field.PAR)
+    if par[Param.OBS_ON] == 0.0:
+        return
+    n, dt, g = iv1(ci, IntField.PAR)[IntParam.N], par[Param.DT], par[Param.GRAVITY]
+    xi, d_hat = fv2(cf, ci, Field.OBS_XI, 3), fv2(cf, ci, Field.OBS_DHAT, 3)
+    mass = fv1(cf, ci, Field.MASS)
+    for i in range(n):
+        for k in range(3):
+            fall = g if k == 2 else 0.0
+            a_model = thrust_accel(applied[i, 0], rot[i, k, 2], mass[i], fall, 0.0)
+            xi[i, k] = observer_advance(xi[i, k], a_model, d_hat[i, k], dt)
+
+
+@compiled_part
 def wrench_from_demand(a_d, yaw_d, pos, vel, rot, received, wrench, cf, ci):
     """From ``E_ddot_des`` (``Field.E_DDOT``): ``H^-1 E_ddot_des`` (:func:`couple`), the
-    flyable thrust vector (through the safety filter, :func:`safe_flyable`: the measured
-    ``pos``, ``vel``), ``U1 = u . R e3`` into ``wrench[:, 0]``, the roll/pitch command, the
+    flyable thrust vector (with the observer's ``D_hat``, through the safety filter,
+    :func:`safe_flyable`: the measured ``pos``, ``vel``; ``Field.LIMITED`` where it was cut),
+    ``U1`` of ``controller.thrust_mapping`` into ``wrench[:, 0]``, the roll/pitch command, the
     command filter, and the desired Euler angles, rates and accelerations the attitude law
     tracks."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
@@ -222,14 +266,18 @@ def wrench_from_demand(a_d, yaw_d, pos, vel, rot, received, wrench, cf, ci):
     accel_d = fv2(cf, ci, Field.ACCEL_D, 3)
     g, max_tan, dt = par[Param.GRAVITY], par[Param.MAX_TAN], par[Param.DT]
     wn, zeta, first = par[Param.FILT_WN], par[Param.FILT_ZETA], qp[IntParam.STARTED] == 0
+    mode, limited = int(par[Param.THRUST_MAP]), fv2(cf, ci, Field.LIMITED, 3)
     for i in range(n):
         m = mass[i]
-        ux = virtual_input(a_d[i, 0], coupled[i, 0], 0.0, 0.0, 0.0, m)
-        uy = virtual_input(a_d[i, 1], coupled[i, 1], 0.0, 0.0, 0.0, m)
-        uz = virtual_input(a_d[i, 2], coupled[i, 2], 0.0, 0.0, g, m)
-        ux, uy, uz = limit_thrust_vector(ux, uy, uz, min_uz[i], max_tan)
+        dx, dy, dz = observer_estimate(i, vel, first, cf, ci)
+        ux0 = virtual_input(a_d[i, 0], coupled[i, 0], 0.0, dx, 0.0, m)
+        uy0 = virtual_input(a_d[i, 1], coupled[i, 1], 0.0, dy, 0.0, m)
+        uz0 = virtual_input(a_d[i, 2], coupled[i, 2], 0.0, dz, g, m)
+        ux, uy, uz = limit_thrust_vector(ux0, uy0, uz0, min_uz[i], max_tan)
         ux, uy, uz = safe_flyable(i, ux, uy, uz, m, min_uz[i], max_tan, pos, vel, cf, ci)
-        wrench[i, 0] = projected_thrust(ux, uy, uz, rot[i, 0, 2], rot[i, 1, 2], rot[i, 2, 2])
+        cut = 1.0 if (ux != ux0 or uy != uy0 or uz != uz0) else 0.0
+        limited[i, 0] = limited[i, 1] = limited[i, 2] = cut
+        wrench[i, 0] = cascade_thrust(ux, uy, uz, rot[i, 0, 2], rot[i, 1, 2], rot[i, 2, 2], mode)
         phi_c, theta_c = desired_roll_pitch(ux, uy, uz, yaw_d[i, 0])
         command[i, 0], command[i, 1], command[i, 2] = phi_c, theta_c, yaw_d[i, 0]
         if first:
@@ -258,8 +306,8 @@ def body_torque(euler, rate, wrench, cf, ci):
 
 @compiled_part
 def no_state(applied, rot, cf, ci):
-    """``commit`` of a baseline without states to advance (SMC, geometric)."""
-    return
+    """``commit`` of a baseline without states of its own: the observer's only."""
+    observer_commit(applied, rot, cf, ci)
 
 
 def compiled_controller(

@@ -13,6 +13,7 @@ from __future__ import annotations
 from ppfc_mj.control.cascade import compiled as cascade
 from ppfc_mj.control.cascade.compiled import IntField, IntParam, Param
 from ppfc_mj.control.laws.attitude import euler_rates_to_body
+from ppfc_mj.control.laws.cascade import cascade_thrust
 from ppfc_mj.control.laws.command_filter import filter_step
 from ppfc_mj.control.laws.geometric import (
     body_columns,
@@ -20,7 +21,6 @@ from ppfc_mj.control.laws.geometric import (
     desired_frame,
     formation_pd,
     geometric_moment,
-    thrust_along_body_z,
 )
 from ppfc_mj.control.laws.position import limit_thrust_vector, virtual_input
 from ppfc_mj.jitkit import Layout, fv1, fv2, iv1
@@ -89,15 +89,17 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
     att_err = fv2(cf, ci, Field.ATTITUDE_ERROR, 3)
     g, max_tan, dt = par[Param.GRAVITY], par[Param.MAX_TAN], par[Param.DT]
     wn, zeta = par[Param.FILT_WN], par[Param.FILT_ZETA]
+    mode = int(par[Param.THRUST_MAP])
     for i in range(n):
         m = mass[i]
-        ux = virtual_input(a_d[i, 0], coupled[i, 0], 0.0, 0.0, 0.0, m)
-        uy = virtual_input(a_d[i, 1], coupled[i, 1], 0.0, 0.0, 0.0, m)
-        uz = virtual_input(a_d[i, 2], coupled[i, 2], 0.0, 0.0, g, m)
+        dx, dy, dz = cascade.observer_estimate(i, vel, first, cf, ci)
+        ux = virtual_input(a_d[i, 0], coupled[i, 0], 0.0, dx, 0.0, m)
+        uy = virtual_input(a_d[i, 1], coupled[i, 1], 0.0, dy, 0.0, m)
+        uz = virtual_input(a_d[i, 2], coupled[i, 2], 0.0, dz, g, m)
         ux, uy, uz = limit_thrust_vector(ux, uy, uz, min_uz[i], max_tan)
         u = cascade.safe_flyable(i, ux, uy, uz, m, min_uz[i], max_tan, pos, vel, cf, ci)
         r = body_columns(rot[i])
-        wrench[i, 0] = thrust_along_body_z(u, r[2])
+        wrench[i, 0] = cascade_thrust(u[0], u[1], u[2], r[2][0], r[2][1], r[2][2], mode)
         for k in range(3):
             if first:  # the filter starts at rest on the first command
                 fv_[i, k], fr[i, k] = u[k], 0.0
@@ -120,7 +122,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
     qp[IntParam.STARTED] = 1
 
 
-commit = cascade.no_state  # nothing to advance
+commit = cascade.no_state  # the observer's state only
 
 
 COMPILED = cascade.compiled_controller(Field, pack, compute, attitude_error=Field.ATTITUDE_ERROR)

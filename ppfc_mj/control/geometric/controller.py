@@ -5,8 +5,8 @@ One control step (all arrays ``(n, 3)``; laws of :mod:`ppfc_mj.control.laws.geom
 
     X_tilde = X - X_d,  E = H X_tilde,  rho(t), iota = E / rho        formation error, funnel
     X_tilde_ddot_des = H^-1 (-kx E - kv E_dot)                       position law (coupling)
-    u = m (X_d_ddot + X_tilde_ddot_des + g e3), limited (tilt, u_z)  thrust vector F_des
-    f = u . R e3                                                     collective thrust
+    u = m (X_d_ddot + X_tilde_ddot_des - D_hat + g e3), limited      thrust vector F_des
+    f = u_z / (R e3)_z, u . R e3 (Lee's) or |u|                     controller.thrust_mapping
     (u_c, u_c_dot, u_c_ddot) = command filter of u                   (PPF's command filter)
     R_d = [b1 b2 b3] of (u_c, psi_d), Omega_d, Omega_d_dot analytic  desired attitude
     Omega = W(phi, theta) Xi_dot                                     measured body rates
@@ -19,8 +19,10 @@ Why the filter (``docs/baselines.md, geometric``): Lee's attitude law needs ``Om
 two derivatives from which they follow exactly (:func:`desired_frame`), so the attitude loop
 tracks ``R_d`` with its full feedforward, as in Lee et al. The yaw's derivatives come from the
 reference. Without that feedforward (``Omega_d`` from the yaw rate only, ``Omega_d_dot = 0``)
-the rule's gains give an unstable x loop. With ``controller.coupling: distributed`` ``E`` and
-``X_tilde_ddot_des`` are each drone's own, from what it received
+the rule's gains give an unstable x loop. ``D_hat`` is the PPF controller's position
+disturbance observer where ``geometric.observer`` is on (else 0). With
+``controller.coupling: distributed`` ``E`` and ``X_tilde_ddot_des`` are each drone's own, from
+what it received
 (:class:`~ppfc_mj.control.laws.coupling.FormationCoupling`).
 """
 
@@ -42,6 +44,7 @@ from ppfc_mj.control.base import (
 )
 from ppfc_mj.control.geometric.params import GeometricGains
 from ppfc_mj.control.laws.attitude import euler_rates_to_body
+from ppfc_mj.control.laws.cascade import cascade_thrust
 from ppfc_mj.control.laws.command_filter import CommandFilter, stability_limit
 from ppfc_mj.control.laws.funnel import funnel_value
 from ppfc_mj.control.laws.geometric import (
@@ -50,8 +53,8 @@ from ppfc_mj.control.laws.geometric import (
     desired_frame,
     formation_pd,
     geometric_moment,
-    thrust_along_body_z,
 )
+from ppfc_mj.control.laws.observer import DisturbanceObserver, thrust_accel
 from ppfc_mj.control.laws.position import limit_thrust_vector, virtual_input
 from ppfc_mj.rotation import rotation_to_euler
 
@@ -130,6 +133,7 @@ class GeometricController(NominalModel, Controller):
         self.tel = {name: np.zeros((n, 3)) for name in TELEMETRY}
         self.breach = np.zeros((n, 3), dtype=bool)
         self.coupled_accel = np.zeros((n, 3))  # X_tilde_ddot_des, what the drones send as a_i
+        self.observer: DisturbanceObserver | None = None  # starts on the first measurement
 
     def compute(self, t: float, meas: Measurement, desired: Desired) -> np.ndarray:
         """Wrench ``[f, M_x, M_y, M_z]`` ``(n, 4)``; sets :attr:`breach` where
@@ -145,11 +149,15 @@ class GeometricController(NominalModel, Controller):
         self.breach = np.abs(tel["iota"]) >= 1.0
         accel = self.formation.accel(formation_pd(err, err_dot, self.kx, self.kv), meas.received)
         self.coupled_accel = accel
-        u = virtual_input(desired.accel, accel, 0.0, 0.0, self.lift, self.mass[:, None])
+        if self.observer is None:  # xi(0) = v(0), D_hat(0) = 0
+            self.observer = DisturbanceObserver(p.observer_gain, meas.velocity, p.observer,
+                                                self.dt)  # fmt: skip
+        d_hat = self.observer.estimate(meas.velocity)
+        u = virtual_input(desired.accel, accel, 0.0, d_hat, self.lift, self.mass[:, None])
         limited = limit_thrust_vector(*u.T, self.min_uz, self.max_tan)
         flyable = np.stack(self.safe_thrust_vector(*limited, meas)[:3], axis=1)
         r = body_columns(meas.rotation)
-        thrust = thrust_along_body_z(tuple(flyable.T), r[2])
+        thrust = cascade_thrust(*flyable.T, *r[2], p.thrust_code)
         # Desired attitude of the filtered thrust direction, with its rates.
         if self.cmd_filter is None:
             self.cmd_filter = CommandFilter(flyable, p.filter_frequency, p.filter_damping,
@@ -172,7 +180,11 @@ class GeometricController(NominalModel, Controller):
         return np.column_stack([thrust, *moment])
 
     def commit(self, applied_wrench: np.ndarray, meas: Measurement) -> None:
-        """Nothing to advance: the law has no observer, network or integral state."""
+        """The observer advances with the thrust the rotors produced along the measured ``R
+        e3`` (the law itself has no state)."""
+        accel = thrust_accel(applied_wrench[:, :1], meas.rotation[:, :, 2], self.mass[:, None],
+                             self.lift, 0.0)  # fmt: skip
+        self.observer.update(accel, self.dt)
 
     def telemetry(self) -> Mapping[str, np.ndarray]:
         return dict(self.tel)

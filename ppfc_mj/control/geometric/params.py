@@ -1,8 +1,10 @@
-"""The geometric controller's parameters, and their defaults from the gain rule.
+"""The geometric controller's parameters, and their defaults.
 
 Gains are per unit mass and inertia, per axis (x, y, z of the world for ``kx``, ``kv``; body
 roll, pitch, yaw for ``kr``, ``komega``). ``None`` in ``controller.geometric`` takes them from
-the PPF law's linearized poles (:mod:`ppfc_mj.control.gain_rule`): ``kx = l1 l2`` and
+``geometric.defaults``: ``rotorpy`` (the default, :data:`ROTORPY`: a published practice, per
+unit mass and inertia so the closed-loop frequencies carry over), or ``ppf_poles``, the PPF
+law's linearized poles (:mod:`ppfc_mj.control.gain_rule`): ``kx = l1 l2`` and
 ``kv = l1 + l2`` of the position poles, ``kr = l1 l2`` and ``komega = l1 + l2`` of the attitude
 poles, so each axis has the closed loop ``e_ddot + (l1 + l2) e_dot + l1 l2 e = 0`` of the PPF
 law near its operating point.
@@ -17,8 +19,19 @@ from typing import Any
 import numpy as np
 
 from ppfc_mj.control.gain_rule import ppf_poles
+from ppfc_mj.control.laws.cascade import THRUST_MAPPINGS
 
-__all__ = ["GeometricGains"]
+__all__ = ["GeometricGains", "ROTORPY"]
+
+ROTORPY = {
+    "kx": (6.5, 6.5, 15.0),
+    "kv": (4.0, 4.0, 9.0),
+    "kr": (544.0, 544.0, 544.0),
+    "komega": (46.64, 46.64, 46.64),
+}
+"""``geometric.defaults: rotorpy``: RotorPy's SE(3) controller gains (``rotorpy/controllers/
+quadrotor_control.py``, Hummingbird), per unit mass (``kp_pos``, ``kd_pos``) and per unit
+inertia (``kp_att``, ``kd_att``)."""
 
 Vec3 = tuple[float, float, float]
 
@@ -36,6 +49,9 @@ class GeometricGains:
         max_tilt_deg, min_vertical_thrust: ``limit_thrust_vector``'s limits (deg; fraction of
             ``m g``).
         coupling: ``inverse`` or ``distributed`` (``controller.coupling``, resolved by build).
+        thrust_mapping: ``controller.thrust_mapping`` (Lee et al.'s own is ``projected``).
+        observer, observer_gain: the position disturbance observer (``geometric.observer``) and
+            its gain, 1/s (``controller.observer.gain_position``).
     """
 
     kx: Vec3
@@ -47,6 +63,14 @@ class GeometricGains:
     max_tilt_deg: float = 75.0
     min_vertical_thrust: float = 0.1
     coupling: str = "inverse"
+    thrust_mapping: str = "tilt_compensated"
+    observer: bool = False
+    observer_gain: float = 250.0
+
+    @property
+    def thrust_code(self) -> int:
+        """The index of :attr:`thrust_mapping` in ``THRUST_MAPPINGS``."""
+        return THRUST_MAPPINGS.index(self.thrust_mapping)
 
     def __post_init__(self) -> None:
         for name in ("kx", "kv", "kr", "komega"):
@@ -64,14 +88,17 @@ class GeometricGains:
     def from_config(cls, config: Mapping[str, Any]) -> GeometricGains:
         """The gains of a ``controller`` block (a plain mapping): ``geometric``'s keys, each
         ``None`` from the rule of the block's ``ppfc`` gains."""
-        position, attitude = ppf_poles(config)
         block = config["geometric"]
-        rule = {
-            "kx": position.stiffness,
-            "kv": position.damping_gain,
-            "kr": attitude.stiffness,
-            "komega": attitude.damping_gain,
-        }
+        if block.get("defaults", "rotorpy") == "rotorpy":
+            rule = dict(ROTORPY)
+        else:
+            position, attitude = ppf_poles(config)
+            rule = {
+                "kx": position.stiffness,
+                "kv": position.damping_gain,
+                "kr": attitude.stiffness,
+                "komega": attitude.damping_gain,
+            }
         gains = {
             name: tuple(float(x) for x in (default if block[name] is None else block[name]))
             for name, default in rule.items()
@@ -83,4 +110,7 @@ class GeometricGains:
             max_tilt_deg=config["max_tilt_deg"],
             min_vertical_thrust=config["min_vertical_thrust"],
             coupling=config.get("coupling") or "inverse",
+            thrust_mapping=config.get("thrust_mapping", "tilt_compensated"),
+            observer=bool(block.get("observer", False)),
+            observer_gain=float(config["observer"]["gain_position"]),
         )

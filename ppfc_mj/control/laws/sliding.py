@@ -25,7 +25,13 @@ import numpy as np
 
 from ppfc_mj.lawkit import law
 
-__all__ = ["saturation", "sliding_mode_accel", "reaching_time_bound", "layer_residual"]
+__all__ = [
+    "saturation",
+    "sliding_mode_accel",
+    "integral_sliding_accel",
+    "reaching_time_bound",
+    "layer_residual",
+]
 
 
 @law
@@ -40,6 +46,17 @@ def sliding_mode_accel(err, err_dot, lam, k, big_k, phi):
     ``x_ddot_des = -lambda x_dot - k s - K sat(s / phi)``."""
     s = err_dot + lam * err
     return -((lam * err_dot + k * s) + big_k * saturation(s / phi)), s
+
+
+@law
+def integral_sliding_accel(err, err_dot, integral, lam, k, big_k, phi):
+    """Integral surface: ``(x_ddot_des, s)`` with ``s = x_dot + 2 lambda x + lambda^2 I``
+    (``I`` the integral of ``x``) and ``x_ddot_des = -2 lambda x_dot - lambda^2 x - k s - K
+    sat(s / phi)``, so that ``s_dot = -k s - K sat(s / phi) + d`` as for the plain surface; on
+    ``s = 0``, ``(p + lambda)^2 X = 0``: a constant ``d`` leaves no steady error."""
+    s = (err_dot + 2.0 * lam * err) + lam * lam * integral
+    feedback = (2.0 * lam * err_dot + lam * lam * err) + k * s
+    return -(feedback + big_k * saturation(s / phi)), s
 
 
 def reaching_time_bound(

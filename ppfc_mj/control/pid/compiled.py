@@ -8,7 +8,7 @@ from typing import Any
 from ppfc_mj.control.cascade import compiled as cascade
 from ppfc_mj.control.cascade.compiled import IntField, IntParam, Param
 from ppfc_mj.control.laws.attitude import wrap_angle
-from ppfc_mj.control.laws.pid import attitude_rate_loop, clamped_integral, pid_accel_demand
+from ppfc_mj.control.laws.pid import attitude_rate_loop, conditional_integral, pid_accel_demand
 from ppfc_mj.jitkit import Layout, fv1, fv2, iv1
 from ppfc_mj.lawkit import compiled_part
 
@@ -52,33 +52,39 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
                                             kd[i, k], ki[i, k])  # fmt: skip
     cascade.wrench_from_demand(a_d, yaw_d, pos, vel, rot, received, wrench, cf, ci)
     euler_d, rate_d = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.RATE_D, 3)
+    accel_d = fv2(cf, ci, Field.ACCEL_D, 3)
     angle_gain, rate_gain = fv2(cf, ci, Field.ANGLE_GAIN, 3), fv2(cf, ci, Field.RATE_GAIN, 3)
     rate_integral, state = fv2(cf, ci, Field.RATE_INTEGRAL, 3), fv2(cf, ci, Field.RATE_STATE, 3)
     alpha, rate_error = fv2(cf, ci, Field.ALPHA, 3), fv2(cf, ci, Field.RATE_ERROR, 3)
     for i in range(n):
         for k in range(3):
             alpha[i, k], rate_error[i, k] = attitude_rate_loop(
-                wrap_angle(euler[i, k] - euler_d[i, k]), rate[i, k], rate_d[i, k], state[i, k],
-                angle_gain[i, k], rate_gain[i, k], rate_integral[i, k],
+                wrap_angle(euler[i, k] - euler_d[i, k]), rate[i, k], rate_d[i, k], accel_d[i, k],
+                state[i, k], angle_gain[i, k], rate_gain[i, k], rate_integral[i, k],
             )  # fmt: skip
     cascade.body_torque(euler, rate, wrench, cf, ci)
 
 
 @compiled_part
 def commit(applied, rot, cf, ci):
-    """:meth:`PIDController.commit`: both integrals advance one control period."""
+    """:meth:`PIDController.commit`: the observer and both integrals advance one control
+    period (the integrals hold where the thrust vector was cut, ``Field.LIMITED``)."""
+    cascade.observer_commit(applied, rot, cf, ci)
     n, dt = iv1(ci, IntField.PAR)[IntParam.N], fv1(cf, ci, Field.PAR)[Param.DT]
     err, integral = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.INTEGRAL, 3)
     ki, limit = fv2(cf, ci, Field.KI, 3), fv2(cf, ci, Field.INTEGRAL_LIMIT, 3)
     rate_error, state = fv2(cf, ci, Field.RATE_ERROR, 3), fv2(cf, ci, Field.RATE_STATE, 3)
     gain = fv2(cf, ci, Field.RATE_INTEGRAL, 3)
     rate_limit = fv2(cf, ci, Field.RATE_INTEGRAL_LIMIT, 3)
+    hold = fv2(cf, ci, Field.LIMITED, 3)
     for i in range(n):
         for k in range(3):
-            integral[i, k] = clamped_integral(integral[i, k], err[i, k], dt, ki[i, k],
-                                              limit[i, k])  # fmt: skip
-            state[i, k] = clamped_integral(state[i, k], rate_error[i, k], dt, gain[i, k],
-                                           rate_limit[i, k])  # fmt: skip
+            held = hold[i, k] != 0.0
+            integral[i, k] = conditional_integral(integral[i, k], err[i, k], dt, ki[i, k],
+                                                  limit[i, k], held)  # fmt: skip
+            state[i, k] = conditional_integral(state[i, k], rate_error[i, k], dt, gain[i, k],
+                                               rate_limit[i, k], held)  # fmt: skip
 
 
-COMPILED = cascade.compiled_controller(Field, pack, compute, commit, integral=Field.INTEGRAL)
+COMPILED = cascade.compiled_controller(Field, pack, compute, commit, integral=Field.INTEGRAL,
+                                       thrust_limited=Field.LIMITED)  # fmt: skip

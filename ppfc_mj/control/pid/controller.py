@@ -1,13 +1,13 @@
 """Cascaded PID on numpy (``controller.kind: pid``): PX4's and gym-pybullet-drones' structure.
 
-Position PID with anti-windup on the formation error, the cascade of
-:class:`~ppfc_mj.control.cascade.CascadeController` (thrust vector, ``U1 = u . R e3``, roll/pitch
-command and its filter), then per Euler angle an angle P to a rate setpoint and a rate PI
-(:mod:`ppfc_mj.control.laws.pid`), and the rigid-body torque. The rate feedforward is the yaw
-reference's rate on yaw and the command filter's rate on roll and pitch (the command's rate);
-there is no acceleration feedforward (PX4 has none). Both integrals advance in :meth:`commit`
+Position PID with conditional integration on the formation error, the cascade of
+:class:`~ppfc_mj.control.cascade.CascadeController` (thrust vector, ``controller.thrust_mapping``,
+roll/pitch command and its filter, the optional observer), then per Euler angle an angle P to a
+rate setpoint and a rate PI with the acceleration feed-forward (:mod:`ppfc_mj.control.laws.pid`),
+and the rigid-body torque. The feed-forwards are the yaw reference's rate and acceleration on
+yaw and the command filter's on roll and pitch. Both integrals advance in :meth:`commit`
 (forward Euler over the control period: the integral ``compute`` uses holds the errors up to
-the previous step), on both backends.
+the previous step) and hold while the thrust vector is limited, on both backends.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from ppfc_mj.control.base import CompiledController, ControllerContext, register_controller
 from ppfc_mj.control.cascade import CASCADE_TELEMETRY, CascadeController
 from ppfc_mj.control.cascade.controller import per_drone
-from ppfc_mj.control.laws.pid import attitude_rate_loop, clamped_integral, pid_accel_demand
+from ppfc_mj.control.laws.pid import attitude_rate_loop, conditional_integral, pid_accel_demand
 from ppfc_mj.control.pid.params import PIDGains
 
 __all__ = ["PIDController"]
@@ -34,10 +34,12 @@ class PIDController(CascadeController):
         context: topology, funnel, nominal mass and inertia, gravity, control period.
         params: :class:`PIDGains` (from the rule where the scenario gives ``null``).
 
-    Telemetry: the cascade's, and ``integral`` (``I``, the clamped integral of ``E``, m s).
+    Telemetry: the cascade's, ``integral`` (``I``, the clamped integral of ``E``, m s) and
+    ``thrust_limited`` (1 where the thrust vector was cut this step, the integrals held; the
+    same on every axis).
     """
 
-    telemetry_widths = {**CASCADE_TELEMETRY, "integral": 3}
+    telemetry_widths = {**CASCADE_TELEMETRY, "integral": 3, "thrust_limited": 3}
 
     def __init__(self, context: ControllerContext, params: PIDGains) -> None:
         n, p = context.n_drones, params
@@ -69,17 +71,18 @@ class PIDController(CascadeController):
     def attitude_law(
         self, err: np.ndarray, rate: np.ndarray, rate_d: np.ndarray, accel_d: np.ndarray
     ) -> np.ndarray:
-        alpha, self.rate_error = attitude_rate_loop(err, rate, rate_d, self.rate_state,
+        alpha, self.rate_error = attitude_rate_loop(err, rate, rate_d, accel_d, self.rate_state,
                                                     self.angle_gain, self.rate_gain,
                                                     self.rate_integral)  # fmt: skip
         return alpha
 
     def advance(self) -> None:
-        self.integral[:] = clamped_integral(self.integral, self.err, self.dt, self.ki,
-                                            self.integral_limit)  # fmt: skip
-        self.rate_state = clamped_integral(
-            self.rate_state, self.rate_error, self.dt, self.rate_integral, self.rate_integral_limit
-        )
+        hold = self.limited
+        self.integral[:] = conditional_integral(self.integral, self.err, self.dt, self.ki,
+                                                self.integral_limit, hold)  # fmt: skip
+        self.rate_state = conditional_integral(self.rate_state, self.rate_error, self.dt,
+                                               self.rate_integral, self.rate_integral_limit,
+                                               hold)  # fmt: skip
 
     def gains(self) -> dict[str, dict[str, list[float]]]:
         """Per unit mass / inertia, and drone 0's in N/m, N s/m, N/(m s), N m/rad, N m s/rad."""

@@ -7,18 +7,21 @@ from __future__ import annotations
 from typing import Any
 
 from ppfc_mj.control.cascade import compiled as cascade
-from ppfc_mj.control.cascade.compiled import IntField, IntParam
+from ppfc_mj.control.cascade.compiled import IntField, IntParam, Param
 from ppfc_mj.control.laws.attitude import wrap_angle
-from ppfc_mj.control.laws.sliding import sliding_mode_accel
-from ppfc_mj.jitkit import Layout, fv2, iv1
+from ppfc_mj.control.laws.pid import conditional_integral
+from ppfc_mj.control.laws.sliding import integral_sliding_accel, sliding_mode_accel
+from ppfc_mj.jitkit import Layout, fv1, fv2, iv1
 from ppfc_mj.lawkit import compiled_part
 
 __all__ = ["Field", "pack", "compute", "commit", "COMPILED"]
 
 Field = cascade.extend(
     "Field", "LAMBDA", "K", "BIG_K", "PHI", "LAMBDA_A", "K_A", "BIG_K_A", "PHI_A", "SLIDING",
+    "INTEGRAL", "INTEGRAL_GAIN", "INTEGRAL_LIMIT", "INTEGRAL_ON",
 )  # fmt: skip
-"""The cascade's fields, then the sliding-mode gains (``(n, 3)``) and ``s``."""
+"""The cascade's fields, then the sliding-mode gains (``(n, 3)``), ``s``, and the integral
+surface's state, ``lambda^2`` (0 without it), limit and switch (1/0)."""
 
 
 def pack(ctrl: Any) -> Layout:
@@ -32,6 +35,10 @@ def pack(ctrl: Any) -> Layout:
         (Field.K_A, ctrl.k_a),
         (Field.BIG_K_A, ctrl.big_k_a),
         (Field.PHI_A, ctrl.phi_a),
+        (Field.INTEGRAL, ctrl.integral),
+        (Field.INTEGRAL_GAIN, ctrl.integral_gain),
+        (Field.INTEGRAL_LIMIT, ctrl.integral_limit),
+        (Field.INTEGRAL_ON, float(ctrl.integral_on)),
     )
     return cascade.pack(ctrl, Field, own)
 
@@ -45,10 +52,18 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
     lam, k = fv2(cf, ci, Field.LAMBDA, 3), fv2(cf, ci, Field.K, 3)
     big_k, phi = fv2(cf, ci, Field.BIG_K, 3), fv2(cf, ci, Field.PHI, 3)
     e_ddot, s = fv2(cf, ci, Field.E_DDOT, 3), fv2(cf, ci, Field.SLIDING, 3)
+    integral, on = fv2(cf, ci, Field.INTEGRAL, 3), fv2(cf, ci, Field.INTEGRAL_ON, 3)
     for i in range(n):
         for c in range(3):
-            e_ddot[i, c], s[i, c] = sliding_mode_accel(err[i, c], err_dot[i, c], lam[i, c],
-                                                       k[i, c], big_k[i, c], phi[i, c])  # fmt: skip
+            if on[i, c] != 0.0:
+                e_ddot[i, c], s[i, c] = integral_sliding_accel(
+                    err[i, c], err_dot[i, c], integral[i, c], lam[i, c], k[i, c], big_k[i, c],
+                    phi[i, c],
+                )  # fmt: skip
+            else:
+                e_ddot[i, c], s[i, c] = sliding_mode_accel(err[i, c], err_dot[i, c], lam[i, c],
+                                                           k[i, c], big_k[i, c],
+                                                           phi[i, c])  # fmt: skip
     cascade.wrench_from_demand(a_d, yaw_d, pos, vel, rot, received, wrench, cf, ci)
     euler_d, rate_d = fv2(cf, ci, Field.EULER_DESIRED, 3), fv2(cf, ci, Field.RATE_D, 3)
     accel_d, alpha = fv2(cf, ci, Field.ACCEL_D, 3), fv2(cf, ci, Field.ALPHA, 3)
@@ -64,7 +79,19 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
     cascade.body_torque(euler, rate, wrench, cf, ci)
 
 
-commit = cascade.no_state  # nothing to advance
+@compiled_part
+def commit(applied, rot, cf, ci):
+    """:meth:`SMCController.commit`: the observer and the integral surface's state advance
+    (held where the thrust vector was cut)."""
+    cascade.observer_commit(applied, rot, cf, ci)
+    n, dt = iv1(ci, IntField.PAR)[IntParam.N], fv1(cf, ci, Field.PAR)[Param.DT]
+    err, integral = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.INTEGRAL, 3)
+    gain, limit = fv2(cf, ci, Field.INTEGRAL_GAIN, 3), fv2(cf, ci, Field.INTEGRAL_LIMIT, 3)
+    hold = fv2(cf, ci, Field.LIMITED, 3)
+    for i in range(n):
+        for c in range(3):
+            integral[i, c] = conditional_integral(integral[i, c], err[i, c], dt, gain[i, c],
+                                                  limit[i, c], hold[i, c] != 0.0)  # fmt: skip
 
 
-COMPILED = cascade.compiled_controller(Field, pack, compute, sliding=Field.SLIDING)
+COMPILED = cascade.compiled_controller(Field, pack, compute, commit, sliding=Field.SLIDING)

@@ -2,10 +2,12 @@
 
 The cascade of :class:`~ppfc_mj.control.cascade.CascadeController` with the laws of
 :mod:`ppfc_mj.control.laws.sliding`: position on the formation error,
-``s = E_dot + lambda E``, ``E_ddot_des = -lambda E_dot - k s - K sat(s / phi)``; attitude on
-the wrapped Euler-angle error with the command filter's rate and acceleration (the yaw
+``s = E_dot + lambda E``, ``E_ddot_des = -lambda E_dot - k s - K sat(s / phi)`` (with
+``smc.integral_surface``: ``s = E_dot + 2 lambda E + lambda^2 int E``, the integral advanced
+in :meth:`commit`, held while the thrust vector is limited and clamped at ``integral_limit``);
+attitude on the wrapped Euler-angle error with the command filter's rate and acceleration (the yaw
 reference's on yaw), ``s_a = e_dot + lambda_a e``, ``alpha = Xi_d_ddot - lambda_a e_dot - k_a s_a
-- K_a sat(s_a / phi_a)``. No state of its own.
+- K_a sat(s_a / phi_a)``.
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ import numpy as np
 from ppfc_mj.control.base import CompiledController, ControllerContext, register_controller
 from ppfc_mj.control.cascade import CASCADE_TELEMETRY, CascadeController
 from ppfc_mj.control.cascade.controller import per_drone
-from ppfc_mj.control.laws.sliding import sliding_mode_accel
+from ppfc_mj.control.laws.pid import conditional_integral
+from ppfc_mj.control.laws.sliding import integral_sliding_accel, sliding_mode_accel
 from ppfc_mj.control.smc.params import SMCGains
 
 __all__ = ["SMCController"]
@@ -43,12 +46,12 @@ class SMCController(CascadeController):
         rho_inf = np.asarray(context.funnel.rho_inf, dtype=float)
         self.params = p
         self.lam, self.k = per_drone(p.surface, n), per_drone(p.linear_gain, n)
-        self.big_k = per_drone(
-            p.switching_gain if p.switching_gain is not None else rho_inf * p.beta_position, n
-        )
-        self.phi = per_drone(
-            p.boundary_layer if p.boundary_layer is not None else rho_inf * p.width_position, n
-        )
+        big_k, phi = p.switching(rho_inf)
+        self.big_k, self.phi = per_drone(big_k, n), per_drone(phi, n)
+        self.integral_on = p.integral_surface
+        # |lambda^2 I| <= integral_limit; lambda^2 = 0 would hold I at 0
+        self.integral_gain = self.lam * self.lam if p.integral_surface else 0.0 * self.lam
+        self.integral_limit = per_drone(p.integral_limit, n)
         self.lam_a = per_drone(p.attitude_surface, n)
         self.k_a = per_drone(p.attitude_linear_gain, n)
         self.big_k_a = per_drone(p.attitude_switching_gain, n)
@@ -61,9 +64,17 @@ class SMCController(CascadeController):
         return SMCGains.from_config(config)
 
     def reset_state(self) -> None:
-        pass  # no state: the sliding variable is a function of the measurement
+        n = self.n_drones
+        self.integral = np.zeros((n, 3))  # int E, m s (integral surface only)
+        self.err = np.zeros((n, 3))
 
     def position_law(self, err: np.ndarray, err_dot: np.ndarray) -> np.ndarray:
+        self.err = err
+        if self.integral_on:
+            e_ddot, self.tel["sliding"][:] = integral_sliding_accel(
+                err, err_dot, self.integral, self.lam, self.k, self.big_k, self.phi
+            )
+            return e_ddot
         e_ddot, self.tel["sliding"][:] = sliding_mode_accel(err, err_dot, self.lam, self.k,
                                                             self.big_k, self.phi)  # fmt: skip
         return e_ddot
@@ -76,7 +87,9 @@ class SMCController(CascadeController):
         return accel_d + law
 
     def advance(self) -> None:
-        pass
+        self.integral = conditional_integral(self.integral, self.err, self.dt,
+                                             self.integral_gain, self.integral_limit,
+                                             self.limited)  # fmt: skip
 
     def gains(self) -> dict[str, dict[str, list[float]]]:
         """Per unit mass / inertia, and drone 0's equivalent linear gains outside and inside

@@ -1,6 +1,16 @@
-"""Sliding-mode control's parameters and the rule that gives its default gains.
+"""Sliding-mode control's parameters and the rules that give its default gains.
 
-The rule (``docs/baselines.md``): the PPF law itself, linearized at its settled funnel. Near
+Surface and linear gain (``lambda = Kp1``, ``k = Kp2``; attitude ``Ka1``, ``Ka2``): the PPF law's
+own. Switching gain and layer, ``switching_rule: bound`` (the default, Slotine and Li ch. 7): the
+switching term must dominate the disturbance, ``K > sup |d|``. With ``D`` the stated bound
+(``smc.bound``; ``null``: from the scenario's documented disturbance, :mod:`ppfc_mj.build.design`)::
+
+    K = switching_margin * D,   phi = K / layer_gain
+
+so that inside the layer the loop is linear with gain ``k + layer_gain``. The formation error's
+disturbance is ``H d``; where every drone feels the same ``d`` it is ``b_i d`` (the Laplacian's
+rows sum to zero), bounded by ``D``. ``switching_rule: ppf``, the earlier rule, is the PPF law
+itself, linearized at its settled funnel. Near
 ``E = 0`` with ``rho = rho_inf`` the PPF surface is ``S = Kp1 eps + eps_dot ~ (E_dot + Kp1 E) /
 rho_inf`` and its reaching law ``S_dot = -Kp2 S - beta tanh(S / o)`` is, in ``E`` units
 (``s = rho_inf S``), ``s_dot = -Kp2 s - rho_inf beta tanh(s / (rho_inf o))``. So::
@@ -19,12 +29,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ppfc_mj.control.cascade import CascadeSettings
 
 __all__ = ["SMCGains"]
 
 Vec = tuple[float, float, float]
-KEYS = ("surface", "linear_gain", "switching_gain", "boundary_layer", "attitude_surface",
+KEYS = ("bound", "surface", "linear_gain", "switching_gain", "boundary_layer", "attitude_surface",
         "attitude_linear_gain", "attitude_switching_gain", "attitude_boundary_layer")  # fmt: skip
 
 
@@ -37,12 +49,14 @@ class SMCGains:
     Attributes:
         surface: lambda, 1/s; linear_gain: k, 1/s; switching_gain: K, m/s^2;
         boundary_layer: phi, m/s (position, on ``E``).
+        bound: D, m/s^2, the disturbance the rule sizes ``K`` for (``None``: not needed).
         attitude_surface, attitude_linear_gain: 1/s; attitude_switching_gain: rad/s^2;
         attitude_boundary_layer: rad/s.
         beta_position, width_position: the PPF keys the rule scales by ``rho_inf``.
         cascade: the keys every cascade shares.
     """
 
+    bound: Vec | None
     surface: Vec
     linear_gain: Vec
     switching_gain: Vec | None
@@ -54,15 +68,21 @@ class SMCGains:
     beta_position: float
     width_position: float
     cascade: CascadeSettings
+    switching_rule: str = "bound"
+    switching_margin: float = 1.5
+    layer_gain: float = 10.0
+    integral_surface: bool = False
+    integral_limit: float = 2.0
 
     def __post_init__(self) -> None:
         for name in KEYS:
             value = getattr(self, name)
             if value is None:
                 continue
-            low_ok = (lambda g: g >= 0) if "switching" in name else (lambda g: g > 0)
+            zero_ok = "switching" in name or name == "bound"
+            low_ok = (lambda g: g >= 0) if zero_ok else (lambda g: g > 0)
             if not all(low_ok(g) for g in value):
-                bound = ">= 0" if "switching" in name else "> 0"
+                bound = ">= 0" if zero_ok else "> 0"
                 raise ValueError(f"smc.{name} must be {bound} on every axis, got {value}")
 
     @classmethod
@@ -70,7 +90,8 @@ class SMCGains:
         """The ``controller`` block (a plain mapping) -> gains; ``null`` gains from the rule."""
         smc = c["smc"]
         rule = {
-            "surface": c["kp1"], "linear_gain": c["kp2"], "switching_gain": None,
+            "bound": c.get("disturbance_bound"), "surface": c["kp1"], "linear_gain": c["kp2"],
+            "switching_gain": None,
             "boundary_layer": None, "attitude_surface": c["ka1"],
             "attitude_linear_gain": c["ka2"], "attitude_switching_gain": (c["beta_attitude"],) * 3,
             "attitude_boundary_layer": (c["width_attitude"],) * 3,
@@ -82,4 +103,26 @@ class SMCGains:
 
         return cls(**{name: pick(name) for name in KEYS}, beta_position=c["beta_position"],
                    width_position=c["width_position"],
-                   cascade=CascadeSettings.from_config(c))  # fmt: skip
+                   cascade=CascadeSettings.from_config(c, "smc"),
+                   switching_rule=smc.get("switching_rule", "bound"),
+                   switching_margin=smc.get("switching_margin", 1.5),
+                   layer_gain=smc.get("layer_gain", 10.0),
+                   integral_surface=smc.get("integral_surface", False),
+                   integral_limit=smc.get("integral_limit", 2.0))  # fmt: skip
+
+    def switching(self, rho_inf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(K, phi)`` per axis or per drone and axis: the given ones, else the rule's (module
+        docstring); ``rho_inf`` is the funnel's, for the ``ppf`` rule."""
+        if self.switching_rule == "ppf" or self.bound is None:
+            big_k = rho_inf * self.beta_position
+            phi = rho_inf * self.width_position
+        else:
+            big_k = self.switching_margin * np.asarray(self.bound, dtype=float) + 0.0 * rho_inf
+            phi = big_k / self.layer_gain
+        if self.switching_gain is not None:
+            big_k = np.asarray(self.switching_gain, dtype=float) + 0.0 * rho_inf
+            if self.boundary_layer is None and self.switching_rule == "bound":
+                phi = big_k / self.layer_gain
+        if self.boundary_layer is not None:
+            phi = np.asarray(self.boundary_layer, dtype=float) + 0.0 * rho_inf
+        return big_k, np.maximum(phi, 1e-9)

@@ -186,7 +186,11 @@ class LoggingConfig(Strict):
 
 class MetricsConfig(Strict):
     settling_band: PosFloat = 0.05
-    steady_after: NonNegFloat = 5.0
+    steady_after: NonNegFloat | None = None  # s; None: 10 s, or the last half of a shorter run
+
+    def steady_start(self, duration: float) -> float:
+        """Start (s) of the steady window: ``steady_after``, else ``min(10, duration / 2)``."""
+        return self.steady_after if self.steady_after is not None else min(10.0, duration / 2)
 
 
 class Bound(Strict):

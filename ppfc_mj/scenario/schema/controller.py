@@ -66,10 +66,14 @@ class PIDConfig(Strict):
     """``controller.pid``: cascaded PID (``controller.kind: pid``, :mod:`ppfc_mj.control.pid`).
 
     Gains are per unit mass / inertia (accelerations), *per-axis*; ``null`` (the default) takes
-    them from the rule of ``docs/baselines.md``: the poles of the PPF law's linearization of this
-    scenario's ``ppfc`` gains, plus an integral pole at ``integral_pole_ratio`` times the
-    natural frequency."""
+    them from ``defaults``: ``crazyflie`` (gym-pybullet-drones' DSL PID per unit mass, PX4's
+    attitude loop), ``px4`` (PX4's position cascade as one PID) or ``ppf_poles`` (the poles of
+    the PPF law's linearization plus an integral pole at ``integral_pole_ratio`` times the
+    natural frequency); ``docs/baselines.md``. ``observer: true`` adds the PPF controller's
+    position disturbance observer (``controller.observer.gain_position``)."""
 
+    defaults: Literal["crazyflie", "px4", "ppf_poles"] = "crazyflie"
+    observer: bool = False
     kp: Vec3 | None = None  # 1/s^2: position error -> formation-error acceleration
     ki: Vec3 | None = None  # 1/s^3
     kd: Vec3 | None = None  # 1/s
@@ -77,7 +81,7 @@ class PIDConfig(Strict):
     integral_limit: PosFloat = 2.0  # m/s^2: anti-windup, |ki * integral| <= this per axis
     angle_gain: Vec3 | None = None  # 1/s: attitude error -> rate setpoint
     rate_gain: Vec3 | None = None  # 1/s: rate error -> angular acceleration
-    rate_integral: Vec3 = (0.0, 0.0, 0.0)  # 1/s^2: rate-loop integral action (0: none)
+    rate_integral: Vec3 | None = None  # 1/s^2: rate-loop integral action (0: none)
     rate_integral_limit: PosFloat = 5.0  # rad/s^2: anti-windup of the rate integral
 
     _axis = field_validator(
@@ -87,7 +91,18 @@ class PIDConfig(Strict):
 
 class SMCConfig(Strict):
     """``controller.smc``: sliding-mode control with a boundary layer (``controller.kind: smc``,
-    :mod:`ppfc_mj.control.smc`). ``null`` gains come from the rule of ``docs/baselines.md``."""
+    :mod:`ppfc_mj.control.smc`). ``null`` gains come from the rules of ``docs/baselines.md``:
+    ``switching_rule: bound`` sizes ``K = switching_margin * bound`` (``bound`` ``null``: from the
+    scenario's documented disturbance, :mod:`ppfc_mj.build.design`) and ``phi = K / layer_gain``;
+    ``ppf`` is the PPF law's linearization (``K = rho_inf beta``, ``phi = rho_inf o``)."""
+
+    switching_rule: Literal["bound", "ppf"] = "bound"
+    bound: Vec3 | None = None  # m/s^2: sup |d| the switching term must dominate, per axis
+    switching_margin: Annotated[Float, Field(gt=1.0)] = 1.5  # K / bound
+    layer_gain: PosFloat = 10.0  # 1/s: K / phi, the linear gain inside the layer
+    integral_surface: bool = False  # s = E_dot + 2 lambda E + lambda^2 int E
+    integral_limit: PosFloat = 2.0  # m/s^2: |lambda^2 int E| <= this per axis
+    observer: bool = False
 
     surface: Vec3 | None = None  # lambda, 1/s: s = E_dot + lambda E
     linear_gain: Vec3 | None = None  # k, 1/s: s_dot = -k s - K sat(s / phi)
@@ -99,7 +114,7 @@ class SMCConfig(Strict):
     attitude_boundary_layer: Vec3 | None = None  # rad/s
 
     _axis = field_validator(
-        "surface", "linear_gain", "switching_gain", "boundary_layer", "attitude_surface",
+        "bound", "surface", "linear_gain", "switching_gain", "boundary_layer", "attitude_surface",
         "attitude_linear_gain", "attitude_switching_gain", "attitude_boundary_layer",
         mode="before",
     )(per_axis)  # fmt: skip
@@ -109,8 +124,12 @@ class GeometricConfig(Strict):
     """``controller.geometric``: Lee, Leok and McClamroch's SE(3) tracking controller
     (``controller.kind: geometric``, :mod:`ppfc_mj.control.geometric`). Gains per unit mass
     and inertia (``k_x / m``, ``k_v / m``, ``k_R / J``, ``k_Omega / J``), *per-axis*; ``null``
-    gains come from the rule of ``docs/baselines.md``."""
+    gains come from ``defaults`` (``rotorpy``: RotorPy's SE(3) gains; ``ppf_poles``: the rule of
+    ``docs/baselines.md``). ``observer: true`` adds the PPF
+    controller's position disturbance observer (``controller.observer.gain_position``)."""
 
+    defaults: Literal["rotorpy", "ppf_poles"] = "rotorpy"
+    observer: bool = False
     kx: Vec3 | None = None  # 1/s^2
     kv: Vec3 | None = None  # 1/s
     kr: Vec3 | None = None  # 1/s^2
@@ -150,6 +169,8 @@ class ControllerConfig(Strict):
     width_position: PosFloat = 0.5
     width_attitude: PosFloat = 0.5
     thrust_mode: Literal["paper", "norm"] = "paper"
+    # The baselines' collective thrust from their thrust vector (docs/baselines.md).
+    thrust_mapping: Literal["projected", "tilt_compensated", "norm"] = "tilt_compensated"
     coupling: Literal["inverse", "distributed"] | None = None  # None: build decides
     position_law: Literal["normalized", "literal"] = "normalized"
     observer: ObserverConfig = ObserverConfig()
