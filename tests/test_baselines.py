@@ -72,11 +72,31 @@ def pid_slowest_pole(kp, kd, ki) -> float:
 # --- the rule ----------------------------------------------------------------------------------
 
 
+PPF_RULE = {"pid": {"pid": {"defaults": "ppf_poles"}}, "smc": {"smc": {"defaults": "ppf_poles"}}}
+"""The earlier rule (the PPF law's linearized poles), kept as an option: the theory tests below
+use it for its closed-form poles (the practice defaults' integral pole is 0.04/s)."""
+
+
+def test_pid_defaults_are_the_crazyflie_pid_per_unit_mass_and_px4_attitude():
+    """DSLPIDControl's force gains over the Crazyflie's 0.027 kg; PX4's angle P, the rate P at
+    4x (a critically damped angle loop), the rate I at PX4's I/P ratio; the attitude loop's
+    natural frequency at least 3x the horizontal position loop's."""
+    g = controller_of(single_drone("pid", 1.0, (0, 0, 1))).gains()["per_unit"]
+    np.testing.assert_allclose(g["kp"], np.array([0.4, 0.4, 1.25]) / 0.027)
+    np.testing.assert_allclose(g["kd"], np.array([0.2, 0.2, 0.5]) / 0.027)
+    np.testing.assert_allclose(g["ki"], np.full(3, 0.05 / 0.027))
+    np.testing.assert_allclose(g["angle_gain"], [6.5, 6.5, 2.8])
+    np.testing.assert_allclose(g["rate_gain"], [26.0, 26.0, 11.2])
+    np.testing.assert_allclose(g["rate_integral"], [26 * 0.2 / 0.15, 26 * 0.2 / 0.15, 5.6])
+    attitude = np.sqrt(np.array(g["rate_gain"]) * g["angle_gain"])[:2]
+    assert (attitude >= 3 * np.sqrt(g["kp"][:2])).all()
+
+
 def test_pid_rule_places_the_ppf_poles_and_the_integral_pole():
     """``s^3 + kd s^2 + kp s + ki = (s + p)(s^2 + 2 zeta w s + w^2)``, and the attitude PD has
     the PPF attitude poles; the numbers of docs/baselines.md."""
     position, attitude = ppf_poles(DEFAULTS)
-    g = controller_of(single_drone("pid", 1.0, (0, 0, 1))).gains()["per_unit"]
+    g = controller_of(single_drone("pid", 1.0, (0, 0, 1), PPF_RULE["pid"])).gains()["per_unit"]
     p = 0.2 * position.natural_frequency
     for k in range(3):
         cubic = np.polymul([1.0, p[k]], [1.0, position.damping_gain[k], position.stiffness[k]])
@@ -94,7 +114,8 @@ def test_smc_rule_is_the_ppf_law_at_its_settled_funnel():
     """``lambda = Kp1, k = Kp2, K = rho_inf beta, phi = rho_inf o``; inside the layer the loop
     has the PPF poles ``Kp1`` and ``Kp2 + beta / o``."""
     position, attitude = ppf_poles(DEFAULTS)
-    ctrl = controller_of(single_drone("smc", 1.0, (0, 0, 1), funnel={"rho_inf": [0.2, 0.3, 0.4]}))
+    ctrl = controller_of(single_drone("smc", 1.0, (0, 0, 1), PPF_RULE["smc"],
+                                      funnel={"rho_inf": [0.2, 0.3, 0.4]}))  # fmt: skip
     g = ctrl.gains()["per_unit"]
     rho_inf = np.array([0.2, 0.3, 0.4])
     np.testing.assert_allclose(g["surface"], DEFAULTS["kp1"])
@@ -133,16 +154,16 @@ def test_gains_in_force_units_are_the_per_unit_gains_times_mass_and_inertia(kind
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_numba_reproduces_numpy(kind):
-    """paper_safe.yaml, 1 s: same events (the breach of drone 3 on z), positions and every
-    logged series equal to rounding (measured 1e-15 m; the sums of H X and the LU solve of
-    H^-1 round differently from the dense products)."""
+    """paper_safe.yaml, 1 s: same events, positions and every logged series equal to rounding
+    (measured 1e-15 m; the sums of H X and the LU solve of H^-1 round differently from the
+    dense products)."""
     args = [f"controller.kind={kind}", "duration=1", "controller.on_breach=continue"]
     ref = simulate(load_scenario(PAPER_SAFE, [*args, "controller.backend=numpy"]), progress=False)
     fast = simulate(load_scenario(PAPER_SAFE, args), progress=False)
     assert fast.scenario.controller.backend == "numba"
     assert (fast.status, fast.steps) == (ref.status, ref.steps) == ("completed", 1000)
     keys = [[(e.kind, e.time_s, e.drones, e.axis) for e in r.events] for r in (ref, fast)]
-    assert keys[0] == keys[1] and keys[0], keys
+    assert keys[0] == keys[1], keys
     err = np.abs(fast.position - ref.position).max()
     print(f"{kind}: numba vs numpy after 1 s: {err:.3g} m, events {keys[0]}")
     assert err <= 1e-9
@@ -177,7 +198,7 @@ def test_hover_within_1_mm(kind):
     z), T = 38.9 s; SMC, sigma = 1/s (lambda on z) after the reaching-time bound 1.9 s (z: s0 =
     0.5, k = 0.4, K = phi = 0.1), T = 11.1 s. The tail decays at sigma (within 5 %)."""
     offset = 0.5
-    probe = single_drone(kind, 1.0, (offset, -offset, 1.0 + offset))
+    probe = single_drone(kind, 1.0, (offset, -offset, 1.0 + offset), PPF_RULE[kind])
     sigma, reach = slowest_pole(kind, controller_of(probe), offset)
     settle = reach + np.log(offset / 5e-5) / sigma
     run = simulate(probe.with_overrides(duration=float(np.ceil(settle)) + 1.0), progress=False)
@@ -202,13 +223,14 @@ def test_pid_integral_removes_a_constant_disturbance():
     to zero with the slowest pole, below 1 mm after ``T = ln(max |d / kp| / 0.05 mm) / sigma``
     (36.1 s; the anti-windup limit 2 m/s^2 exceeds |d|)."""
     force = np.array([0.3, -0.2, 0.5])
-    no_i = simulate(single_drone("pid", 10.0, (0, 0, 1), {"pid": {"ki": 0}}, force), progress=False)
+    no_i = simulate(single_drone("pid", 10.0, (0, 0, 1), {"pid": {"ki": 0}}, force),
+                    progress=False)  # fmt: skip
     kp = np.array(controller_of(no_i.scenario).gains()["per_unit"]["kp"])
     steady = no_i.formation_error[-1, 0]
     print(f"pid, ki = 0: steady E = {steady} m, d / kp = {force / kp} m")
     np.testing.assert_allclose(steady, force / kp, rtol=1e-3)
 
-    probe = single_drone("pid", 1.0, (0, 0, 1), force=force)
+    probe = single_drone("pid", 1.0, (0, 0, 1), PPF_RULE["pid"], force=force)
     ctrl = controller_of(probe)
     g = ctrl.gains()["per_unit"]
     sigma = pid_slowest_pole(g["kp"], g["kd"], g["ki"])
@@ -230,7 +252,7 @@ def test_smc_reaches_its_boundary_layer_within_the_bound():
     ``D / (k + K / phi)`` = 0.2143 m/s. The crossing is interpolated between logged samples; the
     1 ms control period is the discrete tolerance."""
     d, start = 0.3, 2.0
-    scenario = single_drone("smc", 8.0, (0, 0, 1 + start), force=(0, 0, d),
+    scenario = single_drone("smc", 8.0, (0, 0, 1 + start), PPF_RULE["smc"], force=(0, 0, d),
                             funnel={"rho0": 3.0, "rho_inf": 1.0, "decay": 1.0})  # fmt: skip
     run = simulate(scenario, progress=False)
     g = controller_of(scenario).gains()["per_unit"]
@@ -253,23 +275,21 @@ def test_smc_reaches_its_boundary_layer_within_the_bound():
     assert s[-1] == pytest.approx(residual, rel=0.01)
 
 
-@pytest.mark.parametrize("kind", KINDS)
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured (docs/baselines.md): both breach drone 3's z funnel near 0.7 s (stop ends "
-    "the run there); flown on with on_breach=continue, the largest error from 5 s on is "
-    "0.316 m (pid) and 0.441 m (smc): the rule's z poles (1 and 1.4 rad/s, PID's integral "
-    "0.24 rad/s) settle the Table 2 start too slowly for 5 cm by 5 s",
-)
-def test_paper_safe_steady_error_under_5_cm(kind):
-    """paper_safe.yaml, full 40 s, the steady window of ``metrics.steady_after`` (5 s); flown on
-    through the breach (``on_breach: stop`` ends it at the breach, see the command's test)."""
+@pytest.mark.parametrize("kind", (*KINDS, "geometric"))
+def test_paper_safe_without_breach_and_steady_rms_under_3_cm(kind):
+    """paper_safe.yaml, full 40 s, flown with ``on_breach: continue`` so that the numbers exist:
+    no funnel breach and a steady RMS position error (from 10 s on) under 3 cm with the
+    practice defaults (docs/baselines.md gives the measured values)."""
     args = [f"controller.kind={kind}", "controller.on_breach=continue"]
     run = simulate(load_scenario(PAPER_SAFE, args), progress=False)
-    summary = run.summary
-    print(f"{kind}: {run.status}, final_position_error_m {summary['final_position_error_m']}")
-    assert summary["final_position_error_m"] is not None
-    assert summary["final_position_error_m"] < 0.05
+    s = run.summary
+    print(
+        f"{kind}: {run.status}, breaches {s['funnel_breaches']}, max |E|/rho "
+        f"{s['max_funnel_ratio']:.3f}, rms_position_steady_m {s['rms_position_steady_m']:.4f}"
+    )
+    assert run.status == "completed"
+    assert s["funnel_breaches"] == 0
+    assert s["rms_position_steady_m"] < 0.03
 
 
 # --- the command ---------------------------------------------------------------------------------
@@ -285,5 +305,5 @@ def test_run_names_the_controller_in_the_summary(kind, tmp_path):
     )  # fmt: skip
     summary: dict[str, Any] = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["controller"] == kind, proc.stderr
-    assert summary["status"] == "stopped_on_breach"  # drone 3's z funnel, see above
-    assert proc.returncode == 1, proc.stdout + proc.stderr  # unsafe: a breach
+    assert summary["status"] in ("completed", "stopped_on_breach")
+    assert proc.returncode == (0 if summary["safe"] else 1), proc.stdout + proc.stderr

@@ -284,3 +284,23 @@ def test_help_names_the_outputs_and_exit_codes(tmp_path):
                   "compare.csv", "compare.rrd", "--force", "Exit status: 0", "130",
                   "docs/compare.md"):  # fmt: skip
         assert words in proc.stdout, words
+
+
+def test_ablations_add_the_law_without_estimators_and_each_baseline_with_the_observer():
+    """``--ablations``: after each controller's run its ablation, same scenario; nothing flies."""
+    from ppfc_mj.compare import plan_comparison
+
+    c = plan_comparison(PAPER_SAFE, None, duration=0.1, ablations=True)
+    assert [r.label for r in c.runs] == [
+        "ppfc", "ppfc-no-estimators", "pid", "pid+observer", "smc", "smc+observer",
+        "geometric", "geometric+observer",
+    ]  # fmt: skip
+    ctrl = {r.label: r.spec.scenario.controller for r in c.runs}
+    assert not ctrl["ppfc-no-estimators"].observer.enabled
+    assert not ctrl["ppfc-no-estimators"].network.enabled
+    assert ctrl["ppfc"].observer.enabled and ctrl["ppfc"].network.enabled
+    for kind in ("pid", "smc", "geometric"):
+        assert getattr(ctrl[kind + "+observer"], kind).observer
+        assert not getattr(ctrl[kind], kind).observer
+    extra = c.to_json()["ablation_overrides"]
+    assert extra["geometric+observer"] == ["controller.geometric.observer=true"]

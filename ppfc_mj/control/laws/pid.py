@@ -9,15 +9,16 @@ removes the steady error ``d / kp`` a PD leaves, and a sinusoid ``d`` of frequen
 ``|E| = |d| w / |ki - kd w^2 + j w (kp - w^2)|`` (:func:`pid_residual_gain`).
 
 Anti-windup is conditional integration (:func:`conditional_integral`, PX4's vertical rule for
-every axis): the integrals hold while the thrust vector is limited (cut to a flyable tilt or
-vertical thrust, or changed by the safety filter), and are clamped besides.
+every axis): the position integral holds while the thrust vector is limited (cut to a flyable
+tilt or vertical thrust, or changed by the safety filter), and is clamped besides; the rate
+integral is clamped (rotor saturation is not seen by the controller).
 
 Attitude, per Euler angle, with the wrapped error ``e = Xi - Xi_d``::
 
     rate_sp = rate_ff - angle_gain e
     alpha   = accel_ff + rate_gain (rate_sp - Xi_dot) + rate_integral I_r
 
-(``I_r`` the integral of the rate error, held like ``I``), so with ``rate_ff = Xi_d_dot``,
+(``I_r`` the integral of the rate error), so with ``rate_ff = Xi_d_dot``,
 ``accel_ff = Xi_d_ddot`` and no integral ``e_ddot + rate_gain e_dot + rate_gain angle_gain e =
 0``: the PD of the two gains, with the command's acceleration fed forward as every other
 controller here does. ``alpha`` (rad/s^2) becomes a body torque through

@@ -68,7 +68,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
 @compiled_part
 def commit(applied, rot, cf, ci):
     """:meth:`PIDController.commit`: the observer and both integrals advance one control
-    period (the integrals hold where the thrust vector was cut, ``Field.LIMITED``)."""
+    period (the position integral holds where the thrust vector was cut, ``Field.LIMITED``)."""
     cascade.observer_commit(applied, rot, cf, ci)
     n, dt = iv1(ci, IntField.PAR)[IntParam.N], fv1(cf, ci, Field.PAR)[Param.DT]
     err, integral = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.INTEGRAL, 3)
@@ -83,7 +83,7 @@ def commit(applied, rot, cf, ci):
             integral[i, k] = conditional_integral(integral[i, k], err[i, k], dt, ki[i, k],
                                                   limit[i, k], held)  # fmt: skip
             state[i, k] = conditional_integral(state[i, k], rate_error[i, k], dt, gain[i, k],
-                                               rate_limit[i, k], held)  # fmt: skip
+                                               rate_limit[i, k], False)  # fmt: skip
 
 
 COMPILED = cascade.compiled_controller(Field, pack, compute, commit, integral=Field.INTEGRAL,

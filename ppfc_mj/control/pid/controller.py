@@ -7,7 +7,8 @@ rate setpoint and a rate PI with the acceleration feed-forward (:mod:`ppfc_mj.co
 and the rigid-body torque. The feed-forwards are the yaw reference's rate and acceleration on
 yaw and the command filter's on roll and pitch. Both integrals advance in :meth:`commit`
 (forward Euler over the control period: the integral ``compute`` uses holds the errors up to
-the previous step) and hold while the thrust vector is limited, on both backends.
+the previous step), on both backends; the position integral holds while the thrust vector is
+limited, the rate integral is clamped.
 """
 
 from __future__ import annotations
@@ -82,7 +83,7 @@ class PIDController(CascadeController):
                                                 self.integral_limit, hold)  # fmt: skip
         self.rate_state = conditional_integral(self.rate_state, self.rate_error, self.dt,
                                                self.rate_integral, self.rate_integral_limit,
-                                               hold)  # fmt: skip
+                                               False)  # fmt: skip
 
     def gains(self) -> dict[str, dict[str, list[float]]]:
         """Per unit mass / inertia, and drone 0's in N/m, N s/m, N/(m s), N m/rad, N m s/rad."""

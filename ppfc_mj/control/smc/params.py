@@ -1,16 +1,21 @@
 """Sliding-mode control's parameters and the rules that give its default gains.
 
-Surface and linear gain (``lambda = Kp1``, ``k = Kp2``; attitude ``Ka1``, ``Ka2``): the PPF law's
-own. Switching gain and layer, ``switching_rule: bound`` (the default, Slotine and Li ch. 7): the
-switching term must dominate the disturbance, ``K > sup |d|``. With ``D`` the stated bound
-(``smc.bound``; ``null``: from the scenario's documented disturbance, :mod:`ppfc_mj.build.design`)::
+``smc.defaults: crazyflie`` (the default). The linear part, ``E_ddot = -(lambda + k) E_dot -
+lambda k E`` outside the layer, gets the stiffness of the ``pid`` defaults (the Crazyflie PID,
+:mod:`ppfc_mj.control.pid.params`): ``lambda k = kp`` and ``lambda + k = kd`` where those roots
+are real (z: 3.00 and 15.52 1/s), ``lambda = k = sqrt(kp)`` (critically damped, 3.85 1/s) where
+they are not (x, y); so the two cascades share their linear loop and differ in the integral
+against the switching term. Attitude: the ``pid`` defaults' poles, ``lambda_a = k_a = 2 x`` PX4's
+angle P (13, 13, 5.6 1/s). Switching gain and layer (Slotine and Li ch. 7): the switching term
+must dominate the disturbance, ``K > sup |d|``. With ``D`` the stated bound (``smc.bound``;
+``null``: from the scenario's documented disturbance, :mod:`ppfc_mj.build.design`)::
 
     K = switching_margin * D,   phi = K / layer_gain
 
 so that inside the layer the loop is linear with gain ``k + layer_gain``. The formation error's
 disturbance is ``H d``; where every drone feels the same ``d`` it is ``b_i d`` (the Laplacian's
-rows sum to zero), bounded by ``D``. ``switching_rule: ppf``, the earlier rule, is the PPF law
-itself, linearized at its settled funnel. Near
+rows sum to zero), bounded by ``D``. ``smc.defaults: ppf_poles``, the earlier rule, is the PPF
+law itself, linearized at its settled funnel (below). Near
 ``E = 0`` with ``rho = rho_inf`` the PPF surface is ``S = Kp1 eps + eps_dot ~ (E_dot + Kp1 E) /
 rho_inf`` and its reaching law ``S_dot = -Kp2 S - beta tanh(S / o)`` is, in ``E`` units
 (``s = rho_inf S``), ``s_dot = -Kp2 s - rho_inf beta tanh(s / (rho_inf o))``. So::
@@ -32,12 +37,31 @@ from typing import Any
 import numpy as np
 
 from ppfc_mj.control.cascade import CascadeSettings
+from ppfc_mj.control.pid.params import CRAZYFLIE_MASS, PX4_ANGLE_P
 
-__all__ = ["SMCGains"]
+__all__ = ["SMCGains", "practice_surfaces"]
 
 Vec = tuple[float, float, float]
 KEYS = ("bound", "surface", "linear_gain", "switching_gain", "boundary_layer", "attitude_surface",
         "attitude_linear_gain", "attitude_switching_gain", "attitude_boundary_layer")  # fmt: skip
+
+
+def practice_surfaces() -> dict[str, tuple[float, float, float]]:
+    """``smc.defaults: crazyflie``'s surface and linear gains, position and attitude (module
+    docstring)."""
+    kp = np.array([0.4, 0.4, 1.25]) / CRAZYFLIE_MASS
+    kd = np.array([0.2, 0.2, 0.5]) / CRAZYFLIE_MASS
+    disc = kd * kd - 4.0 * kp
+    root = np.sqrt(np.maximum(disc, 0.0))
+    lam = np.where(disc >= 0.0, 0.5 * (kd - root), np.sqrt(kp))
+    k = np.where(disc >= 0.0, 0.5 * (kd + root), np.sqrt(kp))
+    att = 2.0 * PX4_ANGLE_P
+
+    def vec(a: np.ndarray) -> tuple[float, float, float]:
+        return tuple(float(v) for v in a)  # type: ignore[return-value]
+
+    return {"surface": vec(lam), "linear_gain": vec(k), "attitude_surface": vec(att),
+            "attitude_linear_gain": vec(att)}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -89,6 +113,7 @@ class SMCGains:
     def from_config(cls, c: Mapping[str, Any]) -> SMCGains:
         """The ``controller`` block (a plain mapping) -> gains; ``null`` gains from the rule."""
         smc = c["smc"]
+        source = smc.get("defaults", "crazyflie")
         rule = {
             "bound": c.get("disturbance_bound"), "surface": c["kp1"], "linear_gain": c["kp2"],
             "switching_gain": None,
@@ -96,6 +121,8 @@ class SMCGains:
             "attitude_linear_gain": c["ka2"], "attitude_switching_gain": (c["beta_attitude"],) * 3,
             "attitude_boundary_layer": (c["width_attitude"],) * 3,
         }  # fmt: skip
+        if source == "crazyflie":
+            rule.update(practice_surfaces())
 
         def pick(name: str) -> Vec | None:
             value = smc[name] if smc[name] is not None else rule[name]
@@ -104,7 +131,7 @@ class SMCGains:
         return cls(**{name: pick(name) for name in KEYS}, beta_position=c["beta_position"],
                    width_position=c["width_position"],
                    cascade=CascadeSettings.from_config(c, "smc"),
-                   switching_rule=smc.get("switching_rule", "bound"),
+                   switching_rule="bound" if source == "crazyflie" else "ppf",
                    switching_margin=smc.get("switching_margin", 1.5),
                    layer_gain=smc.get("layer_gain", 10.0),
                    integral_surface=smc.get("integral_surface", False),

@@ -91,12 +91,13 @@ class PIDConfig(Strict):
 
 class SMCConfig(Strict):
     """``controller.smc``: sliding-mode control with a boundary layer (``controller.kind: smc``,
-    :mod:`ppfc_mj.control.smc`). ``null`` gains come from the rules of ``docs/baselines.md``:
-    ``switching_rule: bound`` sizes ``K = switching_margin * bound`` (``bound`` ``null``: from the
-    scenario's documented disturbance, :mod:`ppfc_mj.build.design`) and ``phi = K / layer_gain``;
-    ``ppf`` is the PPF law's linearization (``K = rho_inf beta``, ``phi = rho_inf o``)."""
+    :mod:`ppfc_mj.control.smc`). ``null`` gains come from ``defaults`` (``docs/baselines.md``):
+    ``crazyflie`` gives the linear part the Crazyflie PID's stiffness and the PX4 attitude poles
+    of ``pid`` and sizes ``K = switching_margin * bound`` (``bound`` ``null``: from the
+    scenario's documented disturbance, :mod:`ppfc_mj.build.design`), ``phi = K / layer_gain``;
+    ``ppf_poles`` is the PPF law's linearization (``K = rho_inf beta``, ``phi = rho_inf o``)."""
 
-    switching_rule: Literal["bound", "ppf"] = "bound"
+    defaults: Literal["crazyflie", "ppf_poles"] = "crazyflie"
     bound: Vec3 | None = None  # m/s^2: sup |d| the switching term must dominate, per axis
     switching_margin: Annotated[Float, Field(gt=1.0)] = 1.5  # K / bound
     layer_gain: PosFloat = 10.0  # 1/s: K / phi, the linear gain inside the layer
