@@ -152,12 +152,21 @@ def test_gains_in_force_units_are_the_per_unit_gains_times_mass_and_inertia(kind
 # --- both backends -------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("kind", KINDS)
-def test_numba_reproduces_numpy(kind):
+@pytest.mark.parametrize(
+    ("kind", "extra"),
+    [
+        ("pid", ()),
+        ("smc", ()),
+        ("pid", ("controller.pid.observer=true", "controller.thrust_mapping=norm")),
+        ("smc", ("controller.smc.observer=true", "controller.smc.integral_surface=true")),
+        ("geometric", ("controller.geometric.observer=true",)),
+    ],
+)
+def test_numba_reproduces_numpy(kind, extra):
     """paper_safe.yaml, 1 s: same events, positions and every logged series equal to rounding
     (measured 1e-15 m; the sums of H X and the LU solve of H^-1 round differently from the
-    dense products)."""
-    args = [f"controller.kind={kind}", "duration=1", "controller.on_breach=continue"]
+    dense products); with the observer, the integral surface and another thrust mapping too."""
+    args = [f"controller.kind={kind}", "duration=1", "controller.on_breach=continue", *extra]
     ref = simulate(load_scenario(PAPER_SAFE, [*args, "controller.backend=numpy"]), progress=False)
     fast = simulate(load_scenario(PAPER_SAFE, args), progress=False)
     assert fast.scenario.controller.backend == "numba"
@@ -234,7 +243,7 @@ def test_pid_integral_removes_a_constant_disturbance():
     ctrl = controller_of(probe)
     g = ctrl.gains()["per_unit"]
     sigma = pid_slowest_pole(g["kp"], g["kd"], g["ki"])
-    settle = np.log(np.abs(force / kp).max() / 5e-5) / sigma
+    settle = np.log(np.abs(force / np.array(g["kp"])).max() / 5e-5) / sigma  # the rule's kp
     run = simulate(probe.with_overrides(duration=float(np.ceil(settle)) + 1.0), progress=False)
     late = run.t >= settle
     err = np.abs(run.formation_error[late, 0]).max()

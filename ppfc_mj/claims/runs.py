@@ -21,7 +21,8 @@ PAPER_SAFE = "paper_safe"  # the comparison's scenario (rho0 = 2.75)
 BASELINES = ("ppfc", "pid", "smc")  # the paper compares with PID and sliding-mode control
 ADAPTATION_SCENARIOS = ("realistic", "harsh_disturbance", "windy")
 """Where the comparison rows are measured besides paper_safe (limited rotors and motor lag; a
-stronger disturbance; wind), each with the ablations of ``compare --ablations``."""
+stronger disturbance; wind), each with the ablations of ``compare --ablations`` (not with
+``--quick``: the rows then say they hold paper_safe alone)."""
 QUICK_DURATION_S = 2.0  # --quick without --duration
 
 
@@ -94,7 +95,7 @@ def fly_claims(
                                      ablations=True)  # fmt: skip
     wall["compare"] = round(time.perf_counter() - t0, 2)
     adaptation = {}
-    for name in ADAPTATION_SCENARIOS:
+    for name in () if quick else ADAPTATION_SCENARIOS:  # --quick: paper_safe only
         t0 = time.perf_counter()
         note(f"compare: flying {name} with {', '.join(BASELINES)} and their ablations")
         adaptation[name] = compare_controllers(scenario_file(name), list(BASELINES),
