@@ -62,6 +62,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="the safety filter for every run: none, cbf, or both (each controller twice, rows "
         "KIND and KIND+cbf; same scenario and seed); default: the scenario's safety_filter",
     )  # fmt: skip
+    p.add_argument(
+        "--ablations", action="store_true",
+        help="also fly ppfc without its observer and networks (row ppfc-no-estimators) and "
+        "each baseline with the PPF law's disturbance observer (rows KIND+observer): the law "
+        "apart from the estimators",
+    )  # fmt: skip
     p.add_argument("--no-record", action="store_true", help="skip DIR/compare.rrd")
     add_force(p, "an earlier compare in --out")
     add_quiet(p, "progress lines and table (the files are written all the same)")
@@ -86,7 +92,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         scenario = sorted(args.tuned.glob("tuned_*.yaml"))[0]
     comparison = plan_comparison(
         scenario, args.controllers, overrides=args.overrides, seed=args.seed,
-        duration=args.duration, filter=args.filter, tuned=args.tuned,
+        duration=args.duration, filter=args.filter, tuned=args.tuned, ablations=args.ablations,
     )  # fmt: skip
     limit = available_memory()
     for run in comparison.runs:  # one run at a time is in memory (each is reduced to its trace)
