@@ -208,11 +208,11 @@ def test_the_defaults_follow_their_rules_and_explicit_keys_win():
     weak = ["platform.thrust_max=3.5"]  # 14 N of thrust for 9.8 N of weight: 4.2 m/s^2 up
     p = build(load_scenario(SCENARIOS / "obstacle_pass.yaml", weak)).controller_context.safety
     np.testing.assert_allclose(p.brake, 0.5 * (14.0 - g), rtol=1e-12)
-    keys = ["safety_filter.distance=0.4", "safety_filter.obstacle_distance=0.5",
-            "safety_filter.brake=2", "safety_filter.gamma=7"]  # fmt: skip
+    keys = ["safety_filter.distance=0.3", "safety_filter.obstacle_distance=0.5",
+            "safety_filter.brake=4", "safety_filter.gamma=20"]  # fmt: skip
     p = build(load_scenario(SCENARIOS / "paper_filtered.yaml", keys)).controller_context.safety
-    assert (p.distance, p.obstacle_distance, p.gamma) == (0.4, 0.5, 7.0)
-    np.testing.assert_allclose(p.brake, 2.0)
+    assert (p.distance, p.obstacle_distance, p.gamma) == (0.3, 0.5, 20.0)  # 0.3 + 0.057 < 0.424
+    np.testing.assert_allclose(p.brake, 4.0)
 
 
 @pytest.mark.parametrize(
@@ -244,3 +244,41 @@ def test_bad_safety_keys_name_file_key_and_reason(override, key, reason):
     message = str(info.value)
     assert "obstacle_pass.yaml" in message and key in message and reason in message
     assert "\n" not in message
+
+
+def test_engagement_gap_is_where_a_pair_at_rest_admits_the_full_authority():
+    """At ``d = D_s + delta_e`` the row of drone i at rest (``d_dot = kappa = 0``) admits exactly
+    the authority ``a`` towards the other drone (``share q = a``), less nearer, more farther."""
+    from ppfc_mj.control.safety.rules import engagement_gap
+
+    for a, share, brake, gamma in ((8.82, 0.5, 8.82, 16.7), (8.82, 0.5, 8.82, 3.12),
+                                   (5.0, 0.3, 7.0, 9.0)):  # fmt: skip
+        gap = engagement_gap(a, share, brake, gamma)
+        for scale, sign in ((1.0, 0), (0.9, -1), (1.1, 1)):
+            _, q = braking_barrier(0.3 + scale * gap, 0.0, 0.0, brake, 0.3, 1e-6, gamma)
+            assert np.sign(round(share * q - a, 9)) == sign
+
+
+def test_the_dense_grid_keeps_its_funnels_with_the_filter_as_without():
+    """A 0.5 m grid of 64 paper drones, starts jittered by up to 0.1 m (closest pair 0.313 m):
+    safe without the filter, and with it too, since D_s is lowered to the closest start less the
+    engagement gap (the rule's 0.278 m pulled drone 9 out of its funnel at 2.47 s); an explicit
+    distance that leaves no room is refused before the flight, naming the pair."""
+    from ppfc_mj.build.safety import closest_pair
+    from ppfc_mj.control.safety.rules import engagement_gap
+
+    grid = ["formation.spacing=0.5", "formation.jitter=0.1", "duration=3"]
+    plain = _run("grid_64", *grid)
+    safe = _run("grid_64", *grid, "safety_filter.kind=cbf")
+    p = safe.spec.controller_context.safety
+    d0 = closest_pair(np.array([d.position for d in safe.spec.scenario.drones]))[0]
+    gap = engagement_gap(2 * 4.41, 0.5, 8.82, p.gamma)
+    assert p.distance == pytest.approx(d0 - gap, rel=1e-12) and 0.25 < p.distance < 0.278
+    for r in (plain, safe):
+        assert r.status == "completed" and r.summary["funnel_breaches"] == 0
+        assert r.summary["safe"] and r.summary["collisions"] == 0
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(SCENARIOS / "grid_64.yaml", [*grid, "safety_filter.kind=cbf",
+                                                   "safety_filter.distance=0.278"])  # fmt: skip
+    assert info.value.key_path == "safety_filter.distance"
+    assert "drone1 and drone9 start 0.3126 m apart" in info.value.reason

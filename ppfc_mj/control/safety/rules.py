@@ -10,13 +10,24 @@
   speed the barrier admits there, braked ``tau`` late, closes no more than that margin.
 * :func:`gamma_rule`: ``gamma = 1 / (12 A^2 tau^3)``: at the speed the barrier admits at the
   margin, ``h_dot = -gamma h^3`` lets ``h`` decay with the time constant ``tau``.
+* :func:`engagement_gap`: how far beyond ``D_s`` a pair at rest must be for its rows to leave
+  every flyable command alone; the formation's starts and slots must lie beyond
+  ``D_s + engagement_gap`` (:func:`ppfc_mj.build.safety.safety_params`), else the filter fights
+  the formation.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["BRAKE_FRACTION", "brake_rule", "actuation_lag", "lag_margin", "gamma_rule"]
+__all__ = [
+    "BRAKE_FRACTION",
+    "brake_rule",
+    "actuation_lag",
+    "lag_margin",
+    "gamma_rule",
+    "engagement_gap",
+]
 
 BRAKE_FRACTION = 0.5
 """The share of a drone's smallest acceleration authority the barrier assumes it brakes with;
@@ -67,3 +78,17 @@ def gamma_rule(brake: float, lag: float) -> float:
     ``h_dot = -gamma h^3`` decays with the local time constant ``1 / (3 gamma h^2)``, which
     equals the actuation lag ``tau`` at ``h_ref``."""
     return 1.0 / (12.0 * brake * brake * lag**3)
+
+
+def engagement_gap(authority: float, share: float, brake: float, gamma: float) -> float:
+    """``delta_e = (a / (s gamma))^(2/3) / (2 A)`` (m): the gap ``d - D_s`` beyond which a pair
+    at rest never restricts a drone's acceleration below its authority ``a`` (m/s^2).
+
+    At rest (``d_dot = 0``, ``kappa = 0``) drone ``i``'s row reads ``-n . a_i <= s gamma h^3``
+    with ``h = sqrt(2 A (d - D_s))`` and ``s = alpha_i / A`` its share; it admits every
+    acceleration up to ``a`` towards the other drone when ``s gamma (2 A delta)^(3/2) >= a``.
+    Nearer than that, the decentralised rows hold back even a motion the pair makes together
+    (each drone bounds its own acceleration, not the pair's relative one): a formation whose
+    drones start or sit nearer than ``D_s + delta_e`` is one the filter pulls out of its slots.
+    Paper drone (``a = 2 alpha = 8.82``, ``s = 1/2``, ``A = 8.82``, ``gamma = 16.7``): 0.059 m."""
+    return (authority / (share * gamma)) ** (2.0 / 3.0) / (2.0 * brake)
