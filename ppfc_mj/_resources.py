@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["models_dir", "scenarios_dir"]
+__all__ = ["models_dir", "scenarios_dir", "suite_dir"]
 
 _PKG = Path(__file__).resolve().parent
 
@@ -25,3 +25,12 @@ def models_dir() -> Path:
 def scenarios_dir() -> Path:
     """Folder holding the shipped scenario YAML files."""
     return _find("scenarios")
+
+
+def suite_dir() -> Path:
+    """Folder holding the benchmark suite (``suite.yaml`` and its task scenarios): installed
+    ``ppfc_mj/suite/``, in a source checkout ``<repo>/benchmark/``."""
+    for candidate in (_PKG / "suite", _PKG.parent / "benchmark"):
+        if (candidate / "suite.yaml").is_file():
+            return candidate
+    raise FileNotFoundError(f"ppfc-mj benchmark suite not found next to {_PKG}")

@@ -142,9 +142,9 @@ def _parser() -> argparse.ArgumentParser:
         help="give up when the viewer shows no data after this long (default 180)",
     )
 
-    from ppfc_mj import bench, claims, compare, sweep  # argparse and strings only: cheap
+    from ppfc_mj import bench, benchmark, claims, compare, sweep  # argparse, strings: cheap
 
-    for tool in (bench, compare, claims, sweep):  # their own arguments, help and code
+    for tool in (bench, compare, claims, sweep, benchmark):  # their own arguments, help and code
         cmd = sub.add_parser(tool.COMMAND, help=tool.HELP, description=tool.DESCRIPTION,
                              epilog=tool.EPILOG)  # fmt: skip
         tool.add_arguments(cmd)
@@ -181,10 +181,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _export(args)
         if args.command == "snapshot":
             return _snapshot(args)
-        if args.command in ("bench", "compare", "claims", "sweep"):
-            from ppfc_mj import bench, claims, compare, sweep
+        if args.command in ("bench", "compare", "claims", "sweep", "benchmark"):
+            from ppfc_mj import bench, benchmark, claims, compare, sweep
 
-            tools = {"bench": bench, "compare": compare, "claims": claims, "sweep": sweep}
+            tools = {
+                "bench": bench,
+                "compare": compare,
+                "claims": claims,
+                "sweep": sweep,
+                "benchmark": benchmark,
+            }
             return tools[args.command].run_from_args(args)
     except PpfcError as exc:
         print(f"ppfc-mj: error: {exc}", file=sys.stderr)

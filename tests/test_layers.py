@@ -11,7 +11,8 @@ Every ``import`` of every module counts, also those inside functions. Layers, lo
     record     the Rerun recording
     api        api, outputs, snapshot
     sweep      Monte-Carlo sweeps (below the tools: the benchmark measures them)
-    tools      the safety gate, the benchmark, the comparison of controllers, the environments
+    tools      the safety gate, the speed benchmark, the formation-safety benchmark, the
+               comparison of controllers, the environments
     claims     the paper's claims measured (it uses the benchmark and the comparison)
     app        cli, pytest_plugin, the package itself (its lazy API)
 
@@ -45,7 +46,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("ppfc_mj.record",),
     ("ppfc_mj.api", "ppfc_mj.outputs", "ppfc_mj.snapshot", "ppfc_mj.report"),
     ("ppfc_mj.sweep",),
-    ("ppfc_mj.gate", "ppfc_mj.bench", "ppfc_mj.compare", "ppfc_mj.env"),
+    ("ppfc_mj.gate", "ppfc_mj.bench", "ppfc_mj.benchmark", "ppfc_mj.compare", "ppfc_mj.env"),
     ("ppfc_mj.claims",),
     ("ppfc_mj.cli", "ppfc_mj.pytest_plugin", "ppfc_mj"),
 ]
