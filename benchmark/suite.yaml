@@ -18,7 +18,7 @@ tasks:
       The nominal case: follower 1 closes on the leader near t = 0.65 s (0.265 m on the paper's
       start, a 15 mm margin), so start jitter alone moves samples across the 0.25 m line.
     base: ../scenarios/paper_safe.yaml
-    samples: 16
+    samples: 48
     seed: 28001
     duration: 12
     vary:
@@ -36,7 +36,7 @@ tasks:
       collides near t = 3.5 s (safe fraction 0); this task measures what a filter (or a
       controller's own avoidance) buys.
     base: ../scenarios/crossing_16.yaml
-    samples: 8
+    samples: 24
     seed: 28002
     duration: 7
     vary:
@@ -54,7 +54,7 @@ tasks:
       sized for sparse formations fights the slots (docs/safety_filter.md, "The formation's
       room"); filter on and off must both keep the funnels.
     base: tasks/dense_grid_64.yaml
-    samples: 6
+    samples: 12
     seed: 28003
     duration: 5
     vary:
@@ -71,7 +71,7 @@ tasks:
       0.25 m/s^2); the ring is 1 m apart, so this task mostly measures tracking, not near
       misses.
     base: ../scenarios/ring_7.yaml
-    samples: 12
+    samples: 32
     seed: 28004
     duration: 8
     vary:
@@ -88,7 +88,7 @@ tasks:
       The drag of a 9 m/s airspeed is a few newtons on 6 N rotors; the observers must absorb
       it, and the start-up transient already brings the leader and follower 1 near 0.36 m.
     base: ../scenarios/windy.yaml
-    samples: 12
+    samples: 32
     seed: 28005
     duration: 18
     vary:
@@ -103,7 +103,7 @@ tasks:
       The mixer still allocates to four equal rotors: the lost thrust is a torque and a force
       the observers must learn; how much of it a controller tolerates decides the row.
     base: ../scenarios/rotor_fault.yaml
-    samples: 12
+    samples: 32
     seed: 28006
     duration: 10
     set:
@@ -120,7 +120,7 @@ tasks:
       channel (their tilted hulls touch): the safe fraction is low for a reason the channel
       does not cause; the steady error shows what the channel does.
     base: ../scenarios/lossy_comm.yaml
-    samples: 12
+    samples: 32
     seed: 28007
     duration: 10
     vary:
@@ -135,7 +135,7 @@ tasks:
       The observers (gain 250 /s) multiply velocity noise: at 2 cm/s ppfc's errors reach the
       edge of the 0.2 m steady funnel (a breach without any near miss), at 1 cm/s they do not.
     base: ../scenarios/noisy_sensors.yaml
-    samples: 12
+    samples: 32
     seed: 28008
     duration: 15
     vary:
@@ -148,7 +148,7 @@ tasks:
       A wrong mass is a constant force of up to 2 m/s^2 per drone that the feed-forward gets
       wrong and the observers (or the integrators) must absorb.
     base: ../scenarios/model_mismatch.yaml
-    samples: 12
+    samples: 32
     seed: 28009
     duration: 10
     vary:
@@ -163,7 +163,7 @@ tasks:
       controller avoids obstacles by itself, so the rows without the filter are unsafe by
       design.
     base: ../scenarios/obstacle_pass.yaml
-    samples: 8
+    samples: 24
     seed: 28010
     duration: 12
     vary:
@@ -178,7 +178,7 @@ tasks:
       The closest pair stays 0.65 m apart on the nominal start: a row here is lost to a
       funnel breach across a switch, not to a near miss.
     base: ../scenarios/reconfigure.yaml
-    samples: 8
+    samples: 24
     seed: 28011
     duration: 13
     vary:

@@ -47,8 +47,8 @@ def test_the_suite_digest_is_its_versions():
 
 def test_every_task_base_validates_and_the_filter_refuses_only_with_a_reason(tmp_path):
     """Each task's sweep (its base with its keys, every vary key's extreme values) builds
-    without the filter; with it, a base is built or refused by the filter's rule, with the
-    reason (the closest pair and how far apart it would need to be)."""
+    without the filter; with it (one task of realistic rotors in the paper's 0.4 m line), a
+    base is refused by the filter's rule with the reason: the closest pair, what it needs."""
     from ppfc_mj.errors import ScenarioError
 
     suite = read_suite()
@@ -57,20 +57,20 @@ def test_every_task_base_validates_and_the_filter_refuses_only_with_a_reason(tmp
     for tid in suite.config.tasks:
         sweep = task_sweep(suite, tid, "none", opts, tmp_path / tid)
         assert sweep.config.samples == suite.config.tasks[tid].samples
-        try:
-            task_sweep(suite, tid, "cbf", opts, tmp_path / f"{tid}-cbf")
-        except ScenarioError as exc:
-            assert exc.key_path == "safety_filter" and "engagement gap" in exc.reason
+    with pytest.raises(ScenarioError) as info:
+        task_sweep(suite, "wind", "cbf", opts, tmp_path / "wind-cbf")
+    assert info.value.key_path == "safety_filter" and "engagement gap" in info.value.reason
     seeds = [t.seed for t in suite.config.tasks.values()]
     assert len(set(seeds)) == len(seeds)
 
 
 def test_quick_writes_every_file_and_resume_after_sigkill_repeats_no_row(tmp_path):
-    """``--quick`` killed (SIGKILL) on its first task's second sample, then ``--resume``:
-    every file written, every (task, filter, sample, controller) once, the suite's identity
-    and the machine in benchmark.json, every task in the leaderboard."""
+    """``--quick`` with the filter (the tasks it refuses recorded so) killed (SIGKILL) on its
+    first task's second sample, then ``--resume``: every file written, every (task, filter,
+    sample, controller) once and none an error, the suite's identity and the machine in
+    benchmark.json, every task in the leaderboard, the score its written rule."""
     out = tmp_path / "bench"
-    args = ("--quick", "--controllers", "ppfc", "pid", "--filter", "both", "--executor",
+    args = ("--quick", "--controllers", "ppfc", "pid", "--filter", "cbf", "--executor",
             "serial", "--no-plots", "-o", str(out))  # fmt: skip
     killed = _cli(*args, env={KILL_HOOK: "1"})
     assert killed.returncode == -signal.SIGKILL, killed.stderr[-2000:]
@@ -91,14 +91,17 @@ def test_quick_writes_every_file_and_resume_after_sigkill_repeats_no_row(tmp_pat
     assert len(keys) == len(set(keys))
     flown = [(t, f) for t, e in data["tasks"].items() for f, v in e["filters"].items()
              if v["status"] != "refused"]  # fmt: skip
-    assert len(keys) == 2 * 2 * len(flown) and len(flown) >= len(suite.config.tasks)
+    assert len(keys) == 2 * 2 * len(flown) and 0 < len(flown) < len(suite.config.tasks)
+    assert not [r for r in table if r["verdict"] in ("error", "timeout")]
     first = next(iter(suite.config.tasks))
-    assert data["tasks"][first]["filters"]["none"]["resumed_rows"] == 1  # kept from the kill
+    assert data["tasks"][first]["filters"]["cbf"]["resumed_rows"] == 2  # sample 0, both kept
+    refused = data["tasks"]["wind"]["filters"]["cbf"]
+    assert refused["status"] == "refused" and "engagement gap" in refused["reason"]
     board = (out / "leaderboard.md").read_text()
     for tid, task in suite.config.tasks.items():
         assert f"`{tid}`" in board and task.title in board
     assert {(r["controller"], r["filter"]) for r in data["overall"]} == {
-        (c, f) for c in ("ppfc", "pid") for f in ("none", "cbf")
+        (c, "cbf") for c in ("ppfc", "pid")
     }
     for r in data["overall"]:  # the written rule: the mean of the tasks' safe fractions
         fr = [e["filters"][r["filter"]]["controllers"][r["controller"]].get("safe_fraction")

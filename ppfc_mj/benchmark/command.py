@@ -112,6 +112,14 @@ def run_from_args(args: argparse.Namespace) -> int:
     if twice:
         print(f"ppfc-mj: error: --controllers: {', '.join(twice)} named twice", file=sys.stderr)
         return EXIT_BAD_INPUT
+    from ppfc_mj.control.base import ControllerLookupError, controller_class
+
+    for k, kind in enumerate(args.controllers):  # before the header: a typo is one line
+        try:
+            controller_class(kind)
+        except ControllerLookupError as exc:
+            print(f"ppfc-mj: error: --controllers: controllers[{k}]: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     suite = read_suite(args.suite)
     out = args.out or Path("runs") / f"benchmark-{suite.name}-{suite.version}"
     opts = Options(controllers=tuple(args.controllers), filter=args.filter, quick=args.quick,
@@ -119,11 +127,15 @@ def run_from_args(args: argparse.Namespace) -> int:
                    address=args.address, seed=args.seed, duration=args.duration,
                    sets=tuple(args.overrides))  # fmt: skip
     say = (lambda *a: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
-    say(f"ppfc-mj benchmark: {suite.name} {suite.version} ({len(suite.config.tasks)} tasks) x "
-        f"{len(opts.controllers)} controller(s) x filter {opts.filter} on {opts.executor} "
-        f"into {out}")  # fmt: skip
+    header = (f"ppfc-mj benchmark: {suite.name} {suite.version} ({len(suite.config.tasks)} "
+              f"tasks) x {len(opts.controllers)} controller(s) x filter {opts.filter} on "
+              f"{opts.executor} into {out}")  # fmt: skip
+
+    started = []
 
     def on_task(task: str, filt: str, k: int, n: int) -> None:
+        if not started:  # once every task is planned: bad input stays one line
+            started.append(say(header))
         say(f"ppfc-mj benchmark: [{k}/{n}] {task}, filter {filt}")
 
     t0 = time.perf_counter()

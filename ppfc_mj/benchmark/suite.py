@@ -33,7 +33,7 @@ __all__ = ["Quick", "Task", "SuiteConfig", "Suite", "read_suite", "suite_digest"
 
 DIGESTS: dict[str, dict[str, str]] = {
     "formation-safety": {
-        "1": "02192177c05caeaff2685a88cb0b2ea87183eaecaf7e9874ca8954df2bcb4976",
+        "1": "1f0c98eb3fd27b8187d75041b30d82d7e4d9657cc140b65c4229421abc69d24b",
     },
 }
 """``{suite name: {version: digest}}``: the digest of every released suite version."""
