@@ -56,6 +56,10 @@ nav:
       - Comparing controllers: compare.md
       - Safety filter: safety_filter.md
       - Sweeps: sweeps.md
+      - Tuning: tune.md
+      - The formation-safety benchmark: benchmark.md
+      - State estimation: estimation.md
+      - Reliability: reliability.md
       - Environments: env.md
       - Safety gate: gate.md
       - Recording: recording.md

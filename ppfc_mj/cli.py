@@ -152,9 +152,9 @@ def _parser() -> argparse.ArgumentParser:
         help="give up when the viewer shows no data after this long (default 180)",
     )
 
-    from ppfc_mj import bench, claims, compare, sweep, tune  # argparse and strings only: cheap
+    from ppfc_mj import bench, benchmark, claims, compare, sweep, tune  # argparse, strings: cheap
 
-    for tool in (bench, compare, claims, sweep, tune):  # their own arguments, help and code
+    for tool in (bench, compare, claims, sweep, tune, benchmark):  # own arguments, help, code
         cmd = sub.add_parser(tool.COMMAND, help=tool.HELP, description=tool.DESCRIPTION,
                              epilog=tool.EPILOG)  # fmt: skip
         tool.add_arguments(cmd)
@@ -200,11 +200,17 @@ def _main(argv: Sequence[str] | None) -> int:
             return _export(args)
         if args.command == "snapshot":
             return _snapshot(args)
-        if args.command in ("bench", "compare", "claims", "sweep", "tune"):
-            from ppfc_mj import bench, claims, compare, sweep, tune
+        if args.command in ("bench", "compare", "claims", "sweep", "tune", "benchmark"):
+            from ppfc_mj import bench, benchmark, claims, compare, sweep, tune
 
-            tools = {"bench": bench, "compare": compare, "claims": claims, "sweep": sweep,
-                     "tune": tune}  # fmt: skip
+            tools = {
+                "bench": bench,
+                "compare": compare,
+                "claims": claims,
+                "sweep": sweep,
+                "tune": tune,
+                "benchmark": benchmark,
+            }
             return tools[args.command].run_from_args(args)
     except PpfcError as exc:
         print(f"ppfc-mj: error: {exc}", file=sys.stderr)
