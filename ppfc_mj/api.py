@@ -67,6 +67,7 @@ def simulate(
     *,
     progress: bool | None = None,
     on_block: Callable[[int, int], None] | None = None,
+    on_rows: Callable[[Any, dict[str, Any]], None] | None = None,
 ) -> RunResult:
     """Run a scenario headless and return its :class:`RunResult`, ``.summary`` included.
 
@@ -75,6 +76,8 @@ def simulate(
             :class:`~ppfc_mj.build.RunSpec`.
         progress: show a progress bar on stderr; ``None`` = only when stderr is a terminal.
         on_block: called as ``on_block(steps_done, steps_total)`` about every 1 % of the run.
+        on_rows: called with ``on_block`` as ``on_rows(t, series)``, the rows logged so far
+            (``ppfc_mj.record.live`` streams them to a viewer).
     """
     import sys
 
@@ -82,6 +85,6 @@ def simulate(
 
     spec = scenario if isinstance(scenario, RunSpec) else build_checked(scenario)
     result = run(spec, progress=sys.stderr.isatty() if progress is None else progress,
-                 on_block=on_block)  # fmt: skip
+                 on_block=on_block, on_rows=on_rows)  # fmt: skip
     result.summary = summarize(result)
     return result

@@ -86,6 +86,24 @@ def _parser() -> argparse.ArgumentParser:
         "--max-memory", type=_size, default=None, metavar="SIZE",
         help="refuse runs estimated to need more, e.g. 3G (default: the memory available)",
     )  # fmt: skip
+    run.add_argument(
+        "--live", nargs="?", const="native", default=None, choices=["native", "web"],
+        help="stream the run to a Rerun viewer while it flies: native (default) spawns the "
+        "viewer, web serves the web viewer on 127.0.0.1 and prints its URL",
+    )  # fmt: skip
+    run.add_argument(
+        "--connect", default=None, metavar="ADDR",
+        help="stream the run to a Rerun viewer already running at ADDR "
+        "(rerun+http://HOST:PORT/proxy, or a port on 127.0.0.1)",
+    )  # fmt: skip
+    run.add_argument(
+        "--video",
+        action="store_true",
+        help="render DIR/video.mp4 after the run and log it into the recording (docs/video.md)",
+    )
+    from ppfc_mj.video import add_video_options
+
+    add_video_options(run)
 
     val = sub.add_parser(
         "validate",
@@ -142,9 +160,9 @@ def _parser() -> argparse.ArgumentParser:
         help="give up when the viewer shows no data after this long (default 180)",
     )
 
-    from ppfc_mj import bench, claims, compare, sweep  # argparse and strings only: cheap
+    from ppfc_mj import bench, claims, compare, sweep, video  # argparse and strings only: cheap
 
-    for tool in (bench, compare, claims, sweep):  # their own arguments, help and code
+    for tool in (bench, compare, claims, sweep, video):  # their own arguments, help and code
         cmd = sub.add_parser(tool.COMMAND, help=tool.HELP, description=tool.DESCRIPTION,
                              epilog=tool.EPILOG)  # fmt: skip
         tool.add_arguments(cmd)
@@ -181,10 +199,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _export(args)
         if args.command == "snapshot":
             return _snapshot(args)
-        if args.command in ("bench", "compare", "claims", "sweep"):
-            from ppfc_mj import bench, claims, compare, sweep
+        if args.command in ("bench", "compare", "claims", "sweep", "video"):
+            from ppfc_mj import bench, claims, compare, sweep, video
 
-            tools = {"bench": bench, "compare": compare, "claims": claims, "sweep": sweep}
+            tools = {"bench": bench, "compare": compare, "claims": claims, "sweep": sweep,
+                     "video": video}  # fmt: skip
             return tools[args.command].run_from_args(args)
     except PpfcError as exc:
         print(f"ppfc-mj: error: {exc}", file=sys.stderr)
@@ -294,8 +313,13 @@ def _run(args: argparse.Namespace) -> int:
 
     progress = sys.stderr.isatty() and not args.quiet
     summary_path, recording_path = out / "summary.json", out / "recording.rrd"
+    from ppfc_mj.video import film_for_run, live_for_run, run_video_spec
+
+    video_path, filming = out / "video.mp4", run_video_spec(args)  # bad options: before the run
+    live = live_for_run(spec, args)
     try:
-        result = simulate(spec, progress=progress, on_block=announce)
+        result = simulate(spec, progress=progress, on_block=announce,
+                          on_rows=live.rows if live is not None else None)  # fmt: skip
     except Exception as exc:  # outside the loop (building the parts, the summary): no result
         reason = _internal(exc)
         write_json_atomic(summary_path, _error_summary(spec, reason))
@@ -310,13 +334,20 @@ def _run(args: argparse.Namespace) -> int:
         # The summary first: it is small and says what happened; the recording takes longer.
         write_json_atomic(summary_path, summary)
         written.append(summary_path)
+        if live is not None:
+            live.finish(result, summary)
+        video = film_for_run(result, video_path, filming, progress)
+        if video is not None:
+            written.append(video_path)
+        elif args.force:
+            video_path.unlink(missing_ok=True)  # no stale video beside the summary
         if args.no_record:
             if args.force:
                 recording_path.unlink(missing_ok=True)  # no stale recording beside the summary
         else:
             from ppfc_mj.record import write_recording
 
-            write_recording(result, recording_path, summary)
+            write_recording(result, recording_path, summary, video=video)
             written.append(recording_path)
     except KeyboardInterrupt:
         # write_json_atomic and write_recording leave nothing half-written under a final name;

@@ -45,7 +45,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("ppfc_mj.record",),
     ("ppfc_mj.api", "ppfc_mj.outputs", "ppfc_mj.snapshot", "ppfc_mj.report"),
     ("ppfc_mj.sweep",),
-    ("ppfc_mj.gate", "ppfc_mj.bench", "ppfc_mj.compare", "ppfc_mj.env"),
+    ("ppfc_mj.gate", "ppfc_mj.bench", "ppfc_mj.compare", "ppfc_mj.env", "ppfc_mj.video"),
     ("ppfc_mj.claims",),
     ("ppfc_mj.cli", "ppfc_mj.pytest_plugin", "ppfc_mj"),
 ]

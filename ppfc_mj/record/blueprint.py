@@ -235,9 +235,14 @@ def _details(result: RunResult, plan: RecordingPlan) -> rrb.Tabs:
 
 
 def default_blueprint(
-    result: RunResult, summary: dict[str, Any] | None = None, plan: RecordingPlan | None = None
+    result: RunResult,
+    summary: dict[str, Any] | None = None,
+    plan: RecordingPlan | None = None,
+    *,
+    video: bool = False,
 ) -> rrb.Blueprint:
-    """The first look: 3D formation and verdict left; funnels, distances, details right."""
+    """The first look: 3D formation and verdict left; funnels, distances, details right.
+    ``video``: the recording holds the run's video (``/video``): a tab beside the 3D view."""
     summary = result.summary if summary is None else summary
     plan = plan_recording(result, summary) if plan is None else plan
     window = closest_window(result, summary)
@@ -273,6 +278,8 @@ def default_blueprint(
         _details(result, plan),
         row_shares=[4, 3, 3],
     )
+    if video:
+        world = rrb.Tabs(world, rrb.Spatial2DView(origin="/video", name="video"), active_tab=0)
     layout = rrb.Horizontal(
         rrb.Vertical(world, text, row_shares=[2, 1]), right, column_shares=[5, 6]
     )

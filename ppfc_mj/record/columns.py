@@ -108,10 +108,19 @@ class ColumnSet:
 
     ``times`` are seconds on a duration timeline, integers on a sequence timeline
     (``sequence=True``), or the Arrow index of another set (``other.index``), shared.
+    ``skip``: entities whose columns this set leaves out (added, then dropped).
     """
 
-    def __init__(self, timeline: str, times: Any = None, *, sequence: bool = False) -> None:
-        self.timeline = timeline
+    def __init__(
+        self,
+        timeline: str,
+        times: Any = None,
+        *,
+        sequence: bool = False,
+        skip: frozenset[str] = frozenset(),
+    ) -> None:
+        self.timeline, self.skip = timeline, skip
+        self.entities: set[str] = set()  # those with a column here
         self.static = times is None
         self.rows = 1 if times is None else len(times)
         self._fields: list[pa.Field] = []
@@ -135,6 +144,9 @@ class ColumnSet:
             raise ValueError(
                 f"{entity}:{descriptor.component}: {len(column)} rows, not {self.rows}"
             )
+        if entity in self.skip:
+            return
+        self.entities.add(entity)
         self._fields.append(_field(entity, descriptor, column.type))
         self._arrays.append(column)
 

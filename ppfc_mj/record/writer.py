@@ -23,6 +23,7 @@ static. Entity tree::
     /telemetry/<name>/drone{i}          a controller's own telemetry (PID integral, SMC sliding...)
     /truth/<name>/drone{i}              the world's truth: wind, downwash, message age (if any)
     /run/status, /run/summary, /run/scenario, /run/events    text
+    /video                              the run's MP4 (``run --video``), frames on sim_time
 
 Pairs: up to 16 drones every pair has its ``/distance/drone{i}-drone{j}``. In larger formations
 (``n (n - 1) / 2`` series would dominate the file: 32,640 at 256 drones) the logged pairs are
@@ -73,6 +74,8 @@ from ppfc_mj.record.layout import (
 from ppfc_mj.record.scene3d import log_margins, log_world
 from ppfc_mj.record.series import log_distances, log_drone_series
 from ppfc_mj.record.style import Sets
+from ppfc_mj.record.video import VideoInfo
+from ppfc_mj.record.video_asset import log_video
 from ppfc_mj.sim.result import RunResult
 
 __all__ = [
@@ -80,6 +83,8 @@ __all__ = [
     "save_rrd",
     "default_blueprint",
     "recording_id",
+    "scenario_recording_id",
+    "APPLICATION_ID",
     "RecordingError",
     "TIMELINE",
     "NEAR_FACTOR",
@@ -98,12 +103,21 @@ class RecordingError(PpfcError):
 
 def recording_id(result: RunResult) -> uuid.UUID:
     """Deterministic: the same scenario text, seed and duration give the same recording id."""
-    s = result.scenario
+    return scenario_recording_id(result.scenario)
+
+
+def scenario_recording_id(s: Any) -> uuid.UUID:
+    """:func:`recording_id` of a run of scenario ``s`` (known before the run: a live stream's)."""
     text = hashlib.sha256(s.source_text.encode()).hexdigest()[:16]
     return uuid.uuid5(uuid.NAMESPACE_URL, f"ppfc-mj/{s.name}/seed{s.seed}/{s.duration}/{text}")
 
 
-def write_recording(result: RunResult, path: Path, summary: dict[str, Any] | None = None) -> Path:
+def write_recording(
+    result: RunResult,
+    path: Path,
+    summary: dict[str, Any] | None = None,
+    video: VideoInfo | None = None,
+) -> Path:
     """Write ``result`` as a Rerun recording with its default blueprint; return ``path``.
 
     Written to ``path.name + ".tmp"`` and renamed over ``path`` once complete: an error (or
@@ -114,14 +128,17 @@ def write_recording(result: RunResult, path: Path, summary: dict[str, Any] | Non
         result: the run (arrays at the scenario's logging rate).
         path: the ``.rrd`` file to write.
         summary: the run's metrics; defaults to ``result.summary``.
+        video: the run's video (:func:`ppfc_mj.record.video.render_video`), logged under
+            ``/video`` on the time line and shown in the 3D view's second tab.
     """
     summary = result.summary if summary is None else summary
     s = result.scenario
     plan = plan_recording(result, summary)
     title = f"{s.name} (seed {s.seed})" + (" PARTIAL" if result.partial else "")
     return save_rrd(
-        path, recording_id(result), default_blueprint(result, summary, plan), title,
-        lambda rec: _log_all(rec, result, summary, plan),
+        path, recording_id(result),
+        default_blueprint(result, summary, plan, video=video is not None), title,
+        lambda rec: _log_all(rec, result, summary, plan, video),
     )  # fmt: skip
 
 
@@ -168,16 +185,22 @@ def _log_all(
     result: RunResult,
     summary: dict[str, Any],
     plan: RecordingPlan | None = None,
+    video: VideoInfo | None = None,
+    *,
+    skip: frozenset[str] = frozenset(),
 ) -> None:
     """Build the entities' columns group by group, each group sent as soon as it is built: Rerun
-    encodes and writes one group (its own thread) while Python builds the next."""
+    encodes and writes one group (its own thread) while Python builds the next. ``skip``:
+    entities whose ``sim_time`` series were sent already (a live stream's), left out of the
+    series here (their styling, two-point lines and static parts are sent)."""
     plan = plan_recording(result, summary) if plan is None else plan
     t = np.asarray(result.t, dtype=float)
     series = ColumnSet(TIMELINE, t).index
     ends = ColumnSet(TIMELINE, t[[0, -1]] if t.size else t).index  # two-point lines: first to last
 
     def group() -> Sets:
-        return Sets(ColumnSet(TIMELINE), ColumnSet(TIMELINE, series), ColumnSet(TIMELINE, ends))
+        rows = ColumnSet(TIMELINE, series, skip=skip)
+        return Sets(ColumnSet(TIMELINE), rows, ColumnSet(TIMELINE, ends))
 
     sets = group()
     _log_documents(sets, result, summary, plan)
@@ -194,6 +217,8 @@ def _log_all(
     sets = group()  # a small group last: little left to encode once Python is done
     log_distances(sets, result, summary, plan)
     rec.send_chunks(sets.chunks())
+    if video is not None:
+        log_video(rec, video)
 
 
 # --- text --------------------------------------------------------------------------------------

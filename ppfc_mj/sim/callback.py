@@ -421,11 +421,15 @@ class World:
         return self.record[R.STATUS] == OVERFLOW
 
 
-def fly_one(spec: RunSpec, *, bar: Any = None,
-            on_block: Callable[[int, int], None] | None = None) -> RunResult | None:  # fmt: skip
+def fly_one(spec: RunSpec, *, bar: Any = None, on_block: Callable[[int, int], None] | None = None,
+            on_rows: Callable | None = None) -> RunResult | None:  # fmt: skip
     """One run on the callback engine (``None``: its event buffer overflowed; run the loop).
-    ``bar``: a progress bar to update per chunk (the caller's: it closes it)."""
+    ``bar``: a progress bar to update per chunk (the caller's: it closes it); ``on_block``,
+    ``on_rows``: as for :func:`ppfc_mj.sim.loop.run`, per chunk."""
+    from ppfc_mj.sim.loop import with_rows
+
     world = World(spec)
+    on_block = with_rows(on_block, on_rows, spec, world.backend)
     n_steps = spec.timing.n_steps
     done = [0]
 

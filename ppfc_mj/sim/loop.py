@@ -37,11 +37,31 @@ from ppfc_mj.sim.events import (
     obstacle_events,
 )
 from ppfc_mj.sim.parts import LoopParts, make_parts
-from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble
+from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble, logged_rows
 from ppfc_mj.world.faults import RotorFault
 from ppfc_mj.world.obstacles import obstacle_contacts
 
-__all__ = ["run", "ClosedLoop"]
+__all__ = ["run", "ClosedLoop", "with_rows", "RowsHook"]
+
+RowsHook = Callable[[np.ndarray, dict[str, np.ndarray]], None]
+
+
+def with_rows(
+    on_block: Callable[[int, int], None] | None,
+    on_rows: RowsHook | None,
+    spec: RunSpec,
+    backend: Any,
+) -> Callable[[int, int], None] | None:
+    """``on_block`` that also hands ``on_rows`` the rows logged so far (both engines)."""
+    if on_rows is None:
+        return on_block
+
+    def block(step: int, total: int) -> None:
+        if on_block is not None:
+            on_block(step, total)
+        on_rows(*logged_rows(spec, backend))
+
+    return block
 
 
 def run(
@@ -50,6 +70,7 @@ def run(
     progress: bool = False,
     on_block: Callable[[int, int], None] | None = None,
     on_step: Callable[[int, MjData], None] | None = None,
+    on_rows: RowsHook | None = None,
 ) -> RunResult:
     """Fly a built run headless and return its arrays (no summary: see ``ppfc_mj.simulate``).
 
@@ -61,13 +82,16 @@ def run(
             after the closed loop's work of step ``k`` (also the step a run stops at) and
             before its ``mj_step``: for checks that need every step, such as a brute-force
             minimum distance. Read, don't write.
+        on_rows: called as ``on_rows(t, series)`` with the rows logged so far
+            (:func:`~ppfc_mj.sim.result.logged_rows`: views of the buffers), with ``on_block``,
+            on either engine: for a live view (``ppfc_mj.record.live``). Read, don't write.
     """
     if _engine(spec, on_step) == "callback":
         from ppfc_mj.sim.callback import fly_one
 
         bar = _progress_bar(spec.timing.n_steps, spec.scenario.name) if progress else None
         try:
-            result = fly_one(spec, bar=bar, on_block=on_block)
+            result = fly_one(spec, bar=bar, on_block=on_block, on_rows=on_rows)
         finally:
             if bar is not None:
                 bar.close()
@@ -86,6 +110,7 @@ def run(
 
         backend = NumpyStep(parts, rng)
     bar = _progress_bar(spec.timing.n_steps, spec.scenario.name) if progress else None
+    on_block = with_rows(on_block, on_rows, spec, backend)
     loop = ClosedLoop(parts, backend, on_block=on_block, on_step=on_step, bar=bar)
     try:
         loop.run_to(spec.timing.n_steps + 1)

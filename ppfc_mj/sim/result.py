@@ -12,7 +12,15 @@ if TYPE_CHECKING:
     from ppfc_mj.build import RunSpec
     from ppfc_mj.scenario import Scenario
 
-__all__ = ["SafetyEvent", "RunResult", "PLANT_SERIES", "WORLD_SERIES", "series_shapes", "assemble"]
+__all__ = [
+    "SafetyEvent",
+    "RunResult",
+    "PLANT_SERIES",
+    "WORLD_SERIES",
+    "series_shapes",
+    "assemble",
+    "logged_rows",
+]
 
 PLANT_SERIES: dict[str, int] = {
     "position": 3,  # m, world
@@ -218,3 +226,11 @@ def assemble(parts: Any, backend: Any, steps: int, status: str, reason: str,
         thrust_limits=(parts.scene.thrust_min.copy(), parts.scene.thrust_max.copy()),
         traceback=error,
     )
+
+
+def logged_rows(spec: RunSpec, backend: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The rows a backend has logged so far, during a run: ``(t, series)``, the times (s) and
+    views of its buffers (no copy; read them before the next step overwrites nothing: rows
+    once written stay as they are). What :func:`assemble` puts in the result, as it fills."""
+    rows = backend.rows
+    return (np.arange(rows) * spec.timing.every_log) * spec.timing.dt, backend.series(rows)
