@@ -21,8 +21,9 @@ def log_video(rec: rr.RecordingStream, video: VideoInfo) -> None:
     rec.log(VIDEO_PATH, asset, static=True)
     frame_ns = np.asarray(asset.read_frame_timestamps_nanos(), dtype=np.int64)
     times = np.asarray(video.times, dtype=float)[: frame_ns.size]
+    ns = np.rint(times * 1e9).astype("timedelta64[ns]")  # as the recording's other series
     rec.send_columns(
         VIDEO_PATH,
-        indexes=[rr.TimeColumn(TIMELINE, duration=times)],
+        indexes=[rr.TimeColumn(TIMELINE, duration=ns)],
         columns=rr.VideoFrameReference.columns_nanos(frame_ns[: times.size]),
     )
