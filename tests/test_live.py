@@ -74,8 +74,12 @@ def test_the_stream_holds_the_rows_of_the_written_recording(engine, tmp_path):
         assert code == 1  # the paper's literal setting touches at t = 0.6 s
         time.sleep(1.0)  # the server writes what it received
     finally:
-        server.send_signal(signal.SIGINT)
-        server.wait(timeout=30)
+        server.send_signal(signal.SIGINT)  # the file holds what it received as it came
+        try:
+            server.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
     file_rows, file_static, file_chunks = _rows(out / "recording.rrd")
     live_rows, live_static, live_chunks = _rows(saved)
     assert len(file_rows) > 80  # poses, trails, spheres, funnels, ..., every pair's distance

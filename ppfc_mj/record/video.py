@@ -15,9 +15,7 @@ Cameras (``camera``): ``chase`` follows the formation's centre and zooms with it
 
 Headless rendering needs an OpenGL backend: ``MUJOCO_GL=egl`` (set here when no display and no
 ``MUJOCO_GL`` is set) with Mesa's EGL (``apt-get install libegl1 libgl1-mesa-dri``), or
-``MUJOCO_GL=osmesa`` (``libosmesa6``). The floor's render grid is coarsened to
-``FLOOR_GRID_M`` (rendering only; the model simulated is untouched): MuJoCo draws a plane as a
-grid of quads, and the arena's 5 cm grid made the floor most of a software renderer's time.
+``MUJOCO_GL=osmesa`` (``libosmesa6``).
 """
 
 from __future__ import annotations
@@ -44,7 +42,6 @@ __all__ = [
 ]
 
 CAMERAS = ("chase", "top", "fixed:NAME")
-FLOOR_GRID_M = 0.5  # the floor's render grid spacing in videos, m
 CHASE_MIN_M = 2.5  # the chase camera's smallest distance to the formation's centre, m
 CHASE_SMOOTH_S = 1.0  # the chase camera follows a moving average over this window, s
 
@@ -159,9 +156,6 @@ def render_video(
     from ppfc_mj.record.overlay import Overlay
 
     model, data = scene.model, scene.data
-    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
-    if floor >= 0:
-        model.geom_size[floor, 2] = max(model.geom_size[floor, 2], FLOOR_GRID_M)
     camera = _camera(model, flight, spec)
     renderer = _renderer(model, spec)
     times = frame_times(flight, spec.fps)

@@ -73,7 +73,7 @@ from ppfc_mj.sim.events import (
 )
 from ppfc_mj.sim.kernel import IntField
 from ppfc_mj.sim.parts import make_parts
-from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble
+from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble, logged_rows
 from ppfc_mj.world.plant import DIVERGENCE_WARNINGS
 
 __all__ = ["calibrate", "unsupported", "installed", "World", "fly_one", "Offsets"]
@@ -426,10 +426,7 @@ def fly_one(spec: RunSpec, *, bar: Any = None, on_block: Callable[[int, int], No
     """One run on the callback engine (``None``: its event buffer overflowed; run the loop).
     ``bar``: a progress bar to update per chunk (the caller's: it closes it); ``on_block``,
     ``on_rows``: as for :func:`ppfc_mj.sim.loop.run`, per chunk."""
-    from ppfc_mj.sim.loop import with_rows
-
     world = World(spec)
-    on_block = with_rows(on_block, on_rows, spec, world.backend)
     n_steps = spec.timing.n_steps
     done = [0]
 
@@ -438,13 +435,16 @@ def fly_one(spec: RunSpec, *, bar: Any = None, on_block: Callable[[int, int], No
             bar.update(k - done[0])
         if on_block is not None:
             on_block(k, n_steps)
+        if on_rows is not None:
+            on_rows(*logged_rows(spec, world.backend))
         done[0] = k
 
     error = ""
     wall0 = time.perf_counter()
     try:
         with installed():
-            world.fly(on_chunk if bar is not None or on_block is not None else None)
+            hooked = any(h is not None for h in (bar, on_block, on_rows))
+            world.fly(on_chunk if hooked else None)
     except KeyboardInterrupt:
         world.interrupted_at = int(world.record[R.K])
     except Exception as exc:  # a bug, not a verdict: keep what was computed and say so
