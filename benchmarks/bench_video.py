@@ -92,8 +92,13 @@ def main() -> None:
         "live_factor": min(live) / min(plain),
         "runs_s": plain,
         "runs_live_s": live,
-        "video": {"size": args.size, "fps": args.fps, "frames": info.frames,
-                  "render_s": render, "frames_per_s": info.frames / render},  # fmt: skip
+        "video": {
+            "size": args.size,
+            "fps": args.fps,
+            "frames": info.frames,
+            "render_s": render,
+            "frames_per_s": info.frames / render,
+        },
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "video.json").write_text(json.dumps(out, indent=2) + "\n")
