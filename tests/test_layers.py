@@ -54,6 +54,7 @@ LAYERS: list[tuple[str, ...]] = [
         "ppfc_mj.compare",
         "ppfc_mj.env",
         "ppfc_mj.tune",
+        "ppfc_mj.video",
     ),  # fmt: skip
     ("ppfc_mj.claims",),
     ("ppfc_mj.cli", "ppfc_mj.pytest_plugin", "ppfc_mj"),
