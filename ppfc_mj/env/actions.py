@@ -41,7 +41,7 @@ from ppfc_mj.control.laws.position import (
     thrust_vector_bounds,
     virtual_input,
 )
-from ppfc_mj.control.mixer import Mixer
+from ppfc_mj.control.mixer import Mixer, body_wrench
 
 __all__ = ["CONTROLS", "ActionLaw", "InnerLoop", "body_rate_torque", "action_law"]
 
@@ -100,6 +100,7 @@ class ActionLaw:
         self.min_uz, self.max_tan = thrust_vector_bounds(
             min_vertical_thrust, max_tilt_deg, mass, self.gravity
         )
+        self.alloc = np.asarray(mixer.allocation, dtype=float)[agents]
         lo = np.asarray(mixer.thrust_min, dtype=float)[agents]
         hi = np.asarray(mixer.thrust_max, dtype=float)[agents]
         a = len(agents)
@@ -118,6 +119,23 @@ class ActionLaw:
             self.low = np.column_stack([-reach, -reach, np.full(a, floor)])
             self.high = np.column_stack([reach, reach, reach - self.gravity])
         self.width = self.low.shape[1]
+
+    @classmethod
+    def stack(cls, laws: list[ActionLaw]) -> ActionLaw:
+        """One law over the agents of several worlds (``laws`` of one kind), in order: its
+        :meth:`wrench` takes the worlds' agents' rows stacked (``agents`` is ``arange``)."""
+        first = laws[0]
+        if any(law.control != first.control or law.gravity != first.gravity for law in laws):
+            raise ValueError("stacked action laws need one control kind and one gravity")
+        out = cls.__new__(cls)
+        out.control, out.inner, out.names, out.width = (first.control, first.inner, first.names,
+                                                        first.width)  # fmt: skip
+        out.gravity, out.lift, out.mixer, out.max_tan = first.gravity, first.lift, None, 0.0
+        for name in ("mass", "inertia", "alloc", "low", "high", "min_uz"):
+            setattr(out, name, np.concatenate([getattr(law, name) for law in laws]))
+        out.max_tan = np.concatenate([np.full(len(law.agents), law.max_tan) for law in laws])
+        out.agents = np.arange(len(out.mass))
+        return out
 
     def clip(self, action: np.ndarray) -> np.ndarray:
         """``(A, width)`` float copy of ``action`` within the bounds; a wrong shape raises."""
@@ -139,10 +157,9 @@ class ActionLaw:
         """``(A, 4)`` the agents' wrench ``[U1, tau]`` for their ``action``; ``meas`` and
         ``desired`` hold every drone (the agents' rows are used)."""
         idx, inner = self.agents, self.inner
-        if self.control == "thrusts":
-            full = np.zeros((self.mixer.n, 4))
-            full[idx] = action
-            return self.mixer.thrusts_to_wrench(full)[idx]
+        if self.control == "thrusts":  # M F (Mixer.thrusts_to_wrench on the agents' rows)
+            f = action
+            return np.stack(body_wrench(f[:, 0], f[:, 1], f[:, 2], f[:, 3], self.alloc), axis=1)
         euler, rate = _rows(meas.euler, idx), _rows(meas.euler_rate, idx)
         phi, theta = euler[:, 0], euler[:, 1]
         zero = np.zeros_like(euler)

@@ -37,6 +37,15 @@ class FormationReward:
 
     def __call__(self, obs: Mapping[str, np.ndarray]) -> float:
         e = np.asarray(obs["formation_error"], dtype=float)
-        d = float(np.asarray(obs["nearest_distance"]).reshape(-1)[0])
-        short = 1.0 - (d - self.safety_distance) / self.margin if np.isfinite(d) else 0.0
-        return float(-(e * e).sum() - self.w_safety * max(0.0, short) ** 2)
+        d = np.asarray(obs["nearest_distance"], dtype=float).reshape(-1)[:1]
+        return float(self.batch(e.reshape(1, 3), d)[0])
+
+    def batch(self, formation_error: np.ndarray, nearest: np.ndarray) -> np.ndarray:
+        """The reward of many agents at once: ``formation_error`` ``(..., 3)`` m, ``nearest``
+        ``(...)`` m (``inf``: no other drone); ``(...)``."""
+        e = np.asarray(formation_error, dtype=float)
+        d = np.asarray(nearest, dtype=float)
+        finite = np.isfinite(d)
+        short = np.where(finite, 1.0 - (np.where(finite, d, 0.0) - self.safety_distance)
+                         / self.margin, 0.0)  # fmt: skip
+        return -(e * e).sum(-1) - self.w_safety * np.maximum(0.0, short) ** 2

@@ -72,7 +72,7 @@ from ppfc_mj.sim.events import (
     non_finite_thrust,
 )
 from ppfc_mj.sim.kernel import IntField
-from ppfc_mj.sim.parts import make_parts
+from ppfc_mj.sim.parts import LoopParts, make_parts
 from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble
 from ppfc_mj.world.plant import DIVERGENCE_WARNINGS
 
@@ -290,12 +290,14 @@ def installed() -> Iterator[None]:
 class World:
     """One run on the callback engine: its parts, the compiled backend's buffers, its record.
 
-    :meth:`fly` steps it (inside :func:`installed`), :meth:`result` reads it out.
+    :meth:`fly` steps it (inside :func:`installed`), :meth:`result` reads it out. ``parts``:
+    the run's parts when the caller made them (:mod:`ppfc_mj.sim.vec`: a wrapped controller),
+    their scene not yet reset.
     """
 
-    def __init__(self, spec: RunSpec) -> None:
+    def __init__(self, spec: RunSpec, parts: LoopParts | None = None) -> None:
         self.spec = spec
-        self.parts = parts = make_parts(spec)
+        self.parts = parts = make_parts(spec) if parts is None else parts
         parts.scene.reset()
         self.backend = b = CompiledBackend(parts, np.random.default_rng(spec.scenario.seed))
         n, data = spec.n_drones, parts.scene.data
@@ -353,6 +355,14 @@ class World:
                     on_chunk(k)
         finally:
             mark[:] = 0.0
+
+    def last_step(self) -> None:
+        """The run's last step ``n_steps`` (its kernel, no ``mj_step``), as :meth:`fly` ends."""
+        b, k = self.backend, self.spec.timing.n_steps
+        if not 0 <= k - b.inputs.start < b.inputs.block:
+            b.refill(k)
+        self._last(b.step(k), k)
+        self.record[R.K] = k + 1
 
     def _fault(self, fault, k: int) -> None:
         self.backend.apply_fault(fault)

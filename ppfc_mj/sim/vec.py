@@ -1,0 +1,161 @@
+"""Batched worlds for the environments: the callback engine's worlds, one control period a call.
+
+:mod:`ppfc_mj.env.batch` keeps ``W`` worlds of :mod:`ppfc_mj.sim.callback` (each its own
+``MjModel``, ``MjData`` and kernel buffers) and, once per control period, calls three compiled
+functions over all of them:
+
+- :func:`sense_many`: each world's state read from its ``qpos``/``qvel`` and its measurement and
+  desired states at its coming control step ``k``, by the kernel's own functions
+  (:func:`~ppfc_mj.sim.kernel._read_state`, :func:`~ppfc_mj.sim.kernel._desired_and_measured`:
+  the same state, noise row and reference row the kernel reads at step ``k``, so what an agent
+  observes is what the controller is about to measure);
+- :func:`put_many`: the agents' wrench rows for the coming period into each world's controller
+  buffers (:func:`agent_controller`);
+- :func:`fly_many`: ``counts[w]`` ``mj_step`` of each world without the GIL (the control
+  callback runs the kernel inside each), one call per thread.
+
+:func:`agent_controller` wraps a controller's compiled step (:class:`CompiledController`): its
+layout gains two fields, the agents' wrench (``(n, 4)``) and a mode per drone (0: the
+controller's own wrench, 1: the agents' wrench instead, 2: the controller's plus the agents'),
+and its ``compute`` calls the controller's and then applies them. The controller still runs for
+every drone (its state, funnel and breach flags are what the run logs), and its ``commit`` gets
+the wrench the rotors really produced, as in ``ppfc-mj run``. The kernel is the kernel
+(:func:`~ppfc_mj.sim.kernel.kernel_for` of the wrapped step): no law is copied.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+from numba import carray, njit
+
+from ppfc_mj.control.base import CompiledController
+from ppfc_mj.jitkit import Layout, ext_f64, f64_pointer, fv2, i64_pointer, iv1, iv2, void_pointer
+from ppfc_mj.lawkit import compiled_part
+from ppfc_mj.sim.callback import _RLEN, RUNNING, R, _mj_step
+from ppfc_mj.sim.kernel import (
+    _EVERY_CTRL,
+    _NOISY,
+    _QPOS,
+    _QVEL,
+    _START,
+    Field,
+    IntField,
+    _desired_and_measured,
+    _read_state,
+)
+
+__all__ = ["agent_controller", "sense_many", "put_many", "fly_many", "SENSED", "KEEP", "SET",
+           "ADD"]  # fmt: skip
+
+KEEP, SET, ADD = 0, 1, 2  # the agents' wrench per drone: ignored, instead, added
+SENSED = ("position", "velocity", "euler", "euler_rate", "desired_position",
+          "desired_velocity", "desired_accel", "desired_yaw")  # fmt: skip
+"""What :func:`sense_many` writes per drone, 3 values each, in this order (measured; desired)."""
+_SOURCES = np.array([Field.M_POSITION, Field.M_VELOCITY, Field.M_EULER, Field.M_EULER_RATE,
+                     Field.X_D, Field.V_D, Field.A_D, Field.YAW_D], np.int64)  # fmt: skip
+
+
+def _override(inner, wrench_field: int, mode_field: int):
+    def agent_compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrench,
+                      cf, ci):  # fmt: skip
+        """The controller's ``compute``, then the agents' rows (mode SET or ADD)."""
+        inner(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrench, cf, ci)
+        agents, mode = fv2(cf, ci, wrench_field, 4), iv1(ci, mode_field)
+        for i in range(wrench.shape[0]):
+            for c in range(4):
+                if mode[i] == 1:
+                    wrench[i, c] = agents[i, c]
+                elif mode[i] == 2:
+                    wrench[i, c] += agents[i, c]
+
+    return agent_compute
+
+
+_WRAPPED: dict[tuple[str, str], tuple[CompiledController, IntEnum, IntEnum]] = {}
+
+
+def agent_controller(compiled: CompiledController) -> tuple[CompiledController, IntEnum, IntEnum]:
+    """The wrapped step of ``compiled`` and its two new fields (float ``AGENT_WRENCH``, int
+    ``AGENT_MODE``); one per controller kind and process."""
+    key = (compiled.compute.__module__, compiled.compute.__qualname__)
+    if key in _WRAPPED:
+        return _WRAPPED[key]
+    probe_f = type(compiled.breach)  # the int fields' enum; the float enum from a telemetry field
+    float_enum = type(next(iter(compiled.telemetry.values())))
+    floats = IntEnum("AgentField", [m.name for m in float_enum] + ["AGENT_WRENCH"], start=0)
+    ints = IntEnum("AgentIntField", [m.name for m in probe_f] + ["AGENT_MODE"], start=0)
+    compute = compiled_part(_override(compiled.compute, int(floats.AGENT_WRENCH),
+                                      int(ints.AGENT_MODE)))  # fmt: skip
+    compute.__qualname__ = f"agent_compute[{key[0]}.{key[1]}]"  # the kernel's key: per kind
+
+    def pack(controller: Any) -> Layout:
+        inner = compiled.pack(controller)
+        n = int(np.asarray(controller.breach).shape[0])
+        f = {floats[m.name]: inner.fv(m).shape for m in float_enum}
+        i = {ints[m.name]: inner.iv(m).shape for m in probe_f}
+        out = Layout({**f, floats.AGENT_WRENCH: (n, 4)}, {**i, ints.AGENT_MODE: (n,)})
+        for m in float_enum:
+            out.fv(floats[m.name])[...] = inner.fv(m)
+        for m in probe_f:
+            out.iv(ints[m.name])[...] = inner.iv(m)
+        return out
+
+    wrapped = CompiledController(
+        pack=pack, compute=compute, commit=compiled.commit, telemetry=compiled.telemetry,
+        breach=compiled.breach, coupled=compiled.coupled, safety=compiled.safety,
+    )  # fmt: skip
+    _WRAPPED[key] = (wrapped, floats.AGENT_WRENCH, ints.AGENT_MODE)
+    return _WRAPPED[key]
+
+
+@njit
+def _buffers(record):
+    r = carray(i64_pointer(record), _RLEN)
+    return (r, carray(f64_pointer(r[R.F]), r[R.NF]), carray(i64_pointer(r[R.IX]), r[R.NIX]),
+            carray(f64_pointer(r[R.CF]), r[R.NCF]), carray(i64_pointer(r[R.CI]), r[R.NCI]))  # fmt: skip
+
+
+@njit(nogil=True, cache=True)
+def sense_many(records, ks, out):
+    """Worlds ``w`` with ``ks[w] >= 0``: the state now and the measurement and desired states
+    of control step ``ks[w]`` (its inputs' block must hold it) into ``out[w]`` ``(n, 24)``
+    (:data:`SENSED`); writes only buffers the kernel's step ``ks[w]`` writes the same."""
+    for w in range(records.shape[0]):
+        if ks[w] < 0:
+            continue
+        _, f, ix, _, _ = _buffers(records[w])
+        ext, qp = iv2(ix, IntField.EXT, 3), iv1(ix, IntField.PAR)
+        _read_state(ext_f64(ext, _QPOS), ext_f64(ext, _QVEL), f, ix)
+        b = ks[w] - qp[_START]
+        _desired_and_measured(f, ix, b, b // qp[_EVERY_CTRL], qp[_NOISY] != 0)
+        for s in range(_SOURCES.shape[0]):
+            src = fv2(f, ix, _SOURCES[s], 3)
+            for i in range(src.shape[0]):
+                for c in range(3):
+                    out[w, i, 3 * s + c] = src[i, c]
+
+
+@njit(nogil=True, cache=True)
+def put_many(records, field, wrench):
+    """``wrench[w]`` ``(n, 4)`` into float field ``field`` of each world's controller buffers."""
+    for w in range(records.shape[0]):
+        _, _, _, cf, ci = _buffers(records[w])
+        dst = fv2(cf, ci, field, 4)
+        for i in range(dst.shape[0]):
+            for c in range(4):
+                dst[i, c] = wrench[w, i, c]
+
+
+@njit(nogil=True, cache=True)
+def fly_many(table, counts):
+    """``counts[w]`` physics steps of world ``w`` (``table[w]``: its model, data and record
+    addresses) without the GIL; a world stops after the step in which its record stops."""
+    for w in range(table.shape[0]):
+        r = carray(i64_pointer(table[w, 2]), _RLEN)
+        for _ in range(counts[w]):
+            if r[R.STATUS] != RUNNING:
+                break
+            _mj_step(void_pointer(table[w, 0]), void_pointer(table[w, 1]))
