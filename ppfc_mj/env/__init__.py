@@ -6,6 +6,7 @@
     env = make("scenarios/realistic.yaml", control="thrusts", agents=[1])   # dm_env.Environment
     gym_env = make_gym("scenarios/paper.yaml", agent=1, control="acceleration")
     par_env = make_parallel("scenarios/realistic.yaml", control="collective_rates")
+    vec_env = make_vec("scenarios/paper.yaml", num_envs=256, control="acceleration")  # W worlds
 
 The drones that are not agents are flown by the scenario's own controller, under the physics,
 truth, sensors, events and metrics of ``ppfc-mj run`` (:mod:`ppfc_mj.env.core`); an episode's
@@ -27,6 +28,7 @@ __all__ = [
     "make",
     "make_gym",
     "make_parallel",
+    "make_vec",
     "EnvCore",
     "EnvStep",
     "EnvError",
@@ -57,3 +59,11 @@ def make_parallel(scenario: Any, **kwargs: Any) -> Any:
     from ppfc_mj.env.parallel import FormationParallelEnv
 
     return FormationParallelEnv(scenario, **kwargs)
+
+
+def make_vec(scenario: Any, *, num_envs: int, **kwargs: Any) -> Any:
+    """A Gymnasium ``VectorEnv`` of ``num_envs`` worlds of ``scenario``, stepped compiled in
+    threads (:class:`ppfc_mj.env.vec_gym.FormationVectorEnv`)."""
+    from ppfc_mj.env.vec_gym import FormationVectorEnv
+
+    return FormationVectorEnv(scenario, num_envs=num_envs, **kwargs)

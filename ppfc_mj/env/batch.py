@@ -230,6 +230,19 @@ class BatchCore:
         self.law = ActionLaw.stack(self.laws)
         self._sense(np.asarray(mask, bool))
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(W A, width)`` the actions' bounds: the law's, or with ``residual`` a thrust
+        offset's ``+-(thrust_max - thrust_min)`` (``inf`` for ideal rotors)."""
+        if not self.residual:
+            return self.law.low, self.law.high
+        span = self.law.high - self.law.low
+        return -span, span
+
+    def times(self) -> np.ndarray:
+        """``(W,)`` each world's time at its coming control step (its end once ended), s."""
+        n_steps = self.worlds[0].spec.timing.n_steps
+        return np.minimum(self.records[:, R.K], n_steps) * self.dt
+
     # -- stepping ----------------------------------------------------------------------------
 
     def _sense(self, which: np.ndarray) -> None:
@@ -268,6 +281,9 @@ class BatchCore:
         live = ~self.ended if live is None else np.asarray(live, bool) & ~self.ended
         w_, a_ = self.num_envs, len(self.agents)
         act = self.law.clip(np.asarray(actions, dtype=float).reshape(w_ * a_, -1))
+        if self.residual:  # the law's bounds were checked for the shape only
+            low, high = self.bounds()
+            act = np.minimum(np.maximum(np.asarray(actions, float).reshape(act.shape), low), high)
         s = self.sensed[:, self.agents].reshape(w_ * a_, -1)
         meas = SimpleNamespace(euler=s[:, 6:9], euler_rate=s[:, 9:12])
         desired = SimpleNamespace(yaw=s[:, 21], yaw_rate=s[:, 22])

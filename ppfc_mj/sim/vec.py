@@ -89,7 +89,11 @@ def agent_controller(compiled: CompiledController) -> tuple[CompiledController, 
     ints = IntEnum("AgentIntField", [m.name for m in probe_f] + ["AGENT_MODE"], start=0)
     compute = compiled_part(_override(compiled.compute, int(floats.AGENT_WRENCH),
                                       int(ints.AGENT_MODE)))  # fmt: skip
-    compute.__qualname__ = f"agent_compute[{key[0]}.{key[1]}]"  # the kernel's key: per kind
+    # A module-level name per kind: the kernel's key, and numba pickles it by reference into
+    # the kernel's cache key (by value it would hold dispatchers, new in every process).
+    name = "agent_compute__" + "".join(c if c.isalnum() else "_" for c in ".".join(key))
+    compute.__name__ = compute.__qualname__ = name
+    globals()[name] = compute
 
     def pack(controller: Any) -> Layout:
         inner = compiled.pack(controller)

@@ -1,0 +1,139 @@
+"""The batched environment (``ppfc_mj.env.make_vec``): every world equals ``ppfc-mj run`` of its
+own sampled scenario flown alone (the PPF's commands: as a zero residual, and replayed as rotor
+thrusts), Gymnasium's vector API (spaces, seeds, the three auto-reset modes, per-world
+reasons), and the one-line errors."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import data_equivalence
+from gymnasium.utils.passive_env_checker import check_obs
+from gymnasium.vector import AutoresetMode
+
+from ppfc_mj.api import build_checked
+from ppfc_mj.env import EnvError, make_vec
+from ppfc_mj.env.batch import BatchCore, observation_width
+from ppfc_mj.sim.loop import run
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "scenarios" / "paper.yaml"
+REALISTIC = ROOT / "scenarios" / "realistic.yaml"
+RATE = ["physics.control_rate=100", "logging.rate=100"]  # a 100 Hz policy on 1 kHz physics
+JITTER = {"drones[2].position": {"jitter": 0.05}, "platform.mass": {"uniform": [0.9, 1.1]}}
+
+
+def _positions_gap(result, scenario) -> float:
+    alone = run(build_checked(scenario))
+    assert alone.status == result.status
+    a, b = result.series["position"], alone.series["position"]
+    assert a.shape == b.shape
+    return float(np.abs(a - b).max())
+
+
+def test_zero_residual_worlds_equal_each_world_flown_alone():
+    """Three worlds, each its own sample (seed, jittered start, mass), in two threads: a zero
+    residual flies the PPF's own commands, and each world's episode equals ``ppfc-mj run`` of
+    its scenario flown alone (the loop on the compiled kernel)."""
+    core = BatchCore(REALISTIC, num_envs=3, residual=True, terminate_on=(), vary=JITTER,
+                     overrides=["duration=0.4", *RATE], threads=2)  # fmt: skip
+    masses = {core.scenario_of(int(s)).platform.mass for s in core.samples}
+    assert len(masses) == 3  # the worlds really differ
+    zero = np.zeros((3, 4, 4))
+    while not core.ended.all():
+        core.step(zero)
+    assert list(core.reason) == ["time_limit"] * 3
+    for w in range(3):
+        gap = _positions_gap(core.result(w), core.scenario_of(int(core.samples[w])))
+        assert gap <= 1e-9, (w, gap)
+    core.close()
+
+
+def test_replayed_rotor_commands_equal_the_run():
+    """The PPF's rotor commands of ``ppfc-mj run``, replayed as actions (``thrusts``: they
+    replace the controller's), give the same episode to 1e-9 m."""
+    core = BatchCore(PAPER, num_envs=1, control="thrusts", terminate_on=(),
+                     overrides=["duration=0.5", *RATE])  # fmt: skip
+    scenario = core.scenario_of(0)
+    commands = run(build_checked(scenario)).series["rotor_command"]  # one row per control step
+    j = 0
+    while not core.ended[0]:
+        core.step(commands[j][None])
+        j += 1
+    assert j == 50
+    assert _positions_gap(core.result(0), scenario) <= 1e-9
+    core.close()
+
+
+def test_gymnasium_vector_api_and_next_step_autoreset():
+    env = make_vec(PAPER, num_envs=2, control="acceleration", terminate_on=(),
+                   overrides=["duration=0.05", *RATE])  # fmt: skip
+    assert env.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    assert env.single_observation_space.shape == (4, observation_width())
+    assert env.observation_space.shape == (2, 4, observation_width())
+    assert env.action_space.shape == (2, 4, 3)
+    obs, info = env.reset(seed=3)
+    with warnings.catch_warnings():  # Gymnasium's checker warns: here a warning fails
+        warnings.simplefilter("error")
+        for w in range(2):
+            check_obs(obs[w], env.single_observation_space, "reset")
+    first = obs.copy()
+    hover = np.zeros((2, 4, 3))
+    seen = []
+    for _ in range(5):
+        obs, reward, terminated, truncated, info = env.step(hover)
+        assert obs in env.observation_space and reward.shape == (2,)
+        assert terminated.dtype == bool and truncated.dtype == bool
+        seen.append((obs.copy(), reward.copy()))
+    assert truncated.all() and not terminated.any()
+    assert list(info["reason"]) == ["time_limit", "time_limit"] and info["_reason"].all()
+    obs, reward, terminated, truncated, info = env.step(hover)  # the auto-reset step
+    assert (reward == 0).all() and not (terminated | truncated).any()
+    assert list(info["sample"]) == [2, 3]  # episode 1 of both worlds
+    assert (info["time"] == 0).all()  # a new episode's first observation (no noise here:
+    assert data_equivalence(obs, first, exact=True)  # the same start as the first episode's)
+    env2 = make_vec(PAPER, num_envs=2, control="acceleration", terminate_on=(),
+                    overrides=["duration=0.05", *RATE])  # fmt: skip
+    obs2, _ = env2.reset(seed=3)
+    assert data_equivalence(obs2, first, exact=True)  # a seed fixes the episodes
+    for o, r in seen:
+        obs2, reward2, *_ = env2.step(hover)
+        assert data_equivalence((obs2, reward2), (o, r), exact=True)
+    env.close()
+    env2.close()
+
+
+def test_same_step_and_disabled_autoreset():
+    kw = dict(num_envs=2, terminate_on=(), residual=True, overrides=["duration=0.03", *RATE])
+    env = make_vec(PAPER, autoreset_mode="same_step", **kw)
+    env.reset(seed=0)
+    for _ in range(2):
+        env.step(np.zeros((2, 4, 4)))
+    obs, reward, terminated, truncated, info = env.step(np.zeros((2, 4, 4)))
+    assert truncated.all() and info["_final_obs"].all()
+    assert list(info["final_info"]["reason"]) == ["time_limit"] * 2
+    assert list(info["sample"]) == [2, 3] and not data_equivalence(obs, info["final_obs"][0])
+    env.close()
+    env = make_vec(PAPER, autoreset_mode="disabled", **kw)
+    env.reset(seed=0)
+    for _ in range(3):
+        *_, truncated, info = env.step(np.zeros((2, 4, 4)))
+    _, reward, _, truncated, _ = env.step(np.zeros((2, 4, 4)))
+    assert (reward == 0).all() and not truncated.any()  # ended worlds are not stepped
+    env.reset(options={"reset_mask": np.array([True, False])})
+    assert list(env.core.reason) == ["", "time_limit"]
+    env.close()
+
+
+def test_errors_are_one_line():
+    with pytest.raises(EnvError, match="num_envs"):
+        BatchCore(PAPER, num_envs=0)
+    with pytest.raises(EnvError, match="residual"):
+        BatchCore(PAPER, num_envs=1, control="acceleration", residual=True)
+    with pytest.raises(EnvError, match="vary.platform.mass"):
+        BatchCore(PAPER, num_envs=1, vary={"platform.mass": {"uniform": [1, 2], "normal": [1, 0]}})
+    with pytest.raises(EnvError, match="autoreset_mode"):
+        make_vec(PAPER, num_envs=1, autoreset_mode="sometimes")
