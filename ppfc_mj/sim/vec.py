@@ -118,8 +118,9 @@ def agent_controller(compiled: CompiledController) -> tuple[CompiledController, 
 @njit
 def _buffers(record):
     r = carray(i64_pointer(record), _RLEN)
-    return (r, carray(f64_pointer(r[R.F]), r[R.NF]), carray(i64_pointer(r[R.IX]), r[R.NIX]),
-            carray(f64_pointer(r[R.CF]), r[R.NCF]), carray(i64_pointer(r[R.CI]), r[R.NCI]))  # fmt: skip
+    f, ix = carray(f64_pointer(r[R.F]), r[R.NF]), carray(i64_pointer(r[R.IX]), r[R.NIX])
+    cf, ci = carray(f64_pointer(r[R.CF]), r[R.NCF]), carray(i64_pointer(r[R.CI]), r[R.NCI])
+    return r, f, ix, cf, ci
 
 
 @njit(nogil=True, cache=True)
