@@ -51,11 +51,15 @@ LAYERS: list[tuple[str, ...]] = [
 ]
 BASE = set(LAYERS[0])  # the base modules may use one another (no circles, checked below)
 MAX_LINES = 500
-MAX_COMPILED_LINES = 440  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
+MAX_COMPILED_LINES = 490  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
 # (350 until issue 17: the callback engine, ppfc_mj/sim/callback.py, adds about 85 lines of
 # compiled orchestration, no law: the control callback that finds a world through mjData, the
 # world step around the same kernel with the loop's breach and contact bookkeeping, and the
 # stepper that calls mj_step without the GIL.)
+# (440 until the batched environments: ppfc_mj/sim/vec.py adds about 50 lines of compiled
+# orchestration, no law: the wrapped controller step that puts the agents' wrench rows after
+# the controller's own, and three loops over many worlds' records: sense with the kernel's own
+# functions, put the agents' rows, mj_step without the GIL.)
 # Exempt from it: the law rooms, whose compiled parts are laws written beside their numpy twins
 # (ppfc_mj/control: the controllers' compiled steps; ppfc_mj/world: the effects' and the plant's).
 LAW_ROOMS = ("ppfc_mj.control", "ppfc_mj.world")
@@ -195,9 +199,13 @@ def _compiled_lines(path: Path) -> int:
             marks = " ".join(ast.unparse(d) for d in node.decorator_list)
             if any(k in marks for k in ("njit", "jit", "cfunc", "vectorize", "compiled_part")):
                 total += node.end_lineno - node.lineno + 1
-    if "CompiledStep(" in path.read_text(encoding="utf-8"):  # a kernel factory's closure
+    text = path.read_text(encoding="utf-8")
+    if "CompiledStep(" in text or "compiled_part(" in text:  # a kernel's or a wrapped step's
         for node in ast.walk(tree):
-            if isinstance(node, ast.FunctionDef) and node.name == "closed_loop_step":
+            if isinstance(node, ast.FunctionDef) and node.name in (
+                "closed_loop_step",
+                "agent_compute",
+            ):
                 total += node.end_lineno - node.lineno + 1
     if "cfunc(" in path.read_text(encoding="utf-8"):  # a C callback factory's closures
         for node in tree.body:
@@ -226,7 +234,7 @@ def test_compiled_step_code_outside_the_laws_is_small() -> None:
 
 def test_the_sim_layer_alone_chooses_backends() -> None:
     """numba reaches the numpy path nowhere: only jitkit, the kernel, the callback engine (its C
-    callbacks) and controllers' compiled steps import it."""
+    callbacks), the batched worlds' loops (sim/vec) and controllers' compiled steps import it."""
     users = set()
     for m, p in MODULES.items():
         tree = ast.parse(p.read_text(encoding="utf-8"))
@@ -236,4 +244,9 @@ def test_the_sim_layer_alone_chooses_backends() -> None:
                 mods = [node.module or ""]
             if any(x == "numba" or x.startswith("numba.") for x in mods):
                 users.add(m)
-    assert users == {"ppfc_mj.jitkit", "ppfc_mj.sim.kernel", "ppfc_mj.sim.callback"}, users
+    assert users == {
+        "ppfc_mj.jitkit",
+        "ppfc_mj.sim.kernel",
+        "ppfc_mj.sim.callback",
+        "ppfc_mj.sim.vec",
+    }, users

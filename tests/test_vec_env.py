@@ -5,17 +5,19 @@ reasons), and the one-line errors."""
 
 from __future__ import annotations
 
+import unittest
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from dm_env import test_utils
 from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.utils.passive_env_checker import check_obs
 from gymnasium.vector import AutoresetMode
 
 from ppfc_mj.api import build_checked
-from ppfc_mj.env import EnvError, make_vec
+from ppfc_mj.env import EnvError, make_vec, make_vec_dm, make_vec_parallel
 from ppfc_mj.env.batch import BatchCore, observation_width
 from ppfc_mj.sim.loop import run
 
@@ -137,3 +139,36 @@ def test_errors_are_one_line():
         BatchCore(PAPER, num_envs=1, vary={"platform.mass": {"uniform": [1, 2], "normal": [1, 0]}})
     with pytest.raises(EnvError, match="autoreset_mode"):
         make_vec(PAPER, num_envs=1, autoreset_mode="sometimes")
+
+
+class TestBatchedDmEnvPerWorld(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """dm_env's own suite on world 1 of a batch of two (thrust residuals on the PPF)."""
+
+    def make_object_under_test(self):
+        self.batch = make_vec_dm(REALISTIC, num_envs=2, residual=True,
+                                 overrides=["duration=0.2", *RATE])  # fmt: skip
+        return self.batch.world(1)
+
+    def make_action_sequence(self):
+        for _ in range(30):
+            yield np.zeros((4, 4))
+
+
+def test_batched_dm_form_restarts_ended_worlds():
+    env = make_vec_dm(PAPER, num_envs=2, residual=True, terminate_on=(),
+                      overrides=["duration=0.02", *RATE])  # fmt: skip
+    first = env.reset()
+    assert (first.step_type == 0).all() and first.observation.shape == (2, 4, observation_width())
+    kinds = [env.step(np.zeros((2, 4, 4))).step_type.tolist() for _ in range(3)]
+    assert kinds == [[1, 1], [2, 2], [0, 0]]  # MID, LAST (truncated), FIRST again
+    env.close()
+
+
+def test_pettingzoo_parallel_api_test():
+    from pettingzoo.test import parallel_api_test
+
+    env = make_vec_parallel(PAPER, num_envs=2, control="acceleration",
+                            overrides=["duration=0.05", *RATE])  # fmt: skip
+    assert len(env.possible_agents) == 8 and env.possible_agents[5] == "w1_drone1"
+    parallel_api_test(env, num_cycles=10)
+    env.close()

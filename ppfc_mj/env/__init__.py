@@ -29,6 +29,8 @@ __all__ = [
     "make_gym",
     "make_parallel",
     "make_vec",
+    "make_vec_dm",
+    "make_vec_parallel",
     "EnvCore",
     "EnvStep",
     "EnvError",
@@ -67,3 +69,20 @@ def make_vec(scenario: Any, *, num_envs: int, **kwargs: Any) -> Any:
     from ppfc_mj.env.vec_gym import FormationVectorEnv
 
     return FormationVectorEnv(scenario, num_envs=num_envs, **kwargs)
+
+
+def make_vec_dm(scenario: Any, *, num_envs: int, **kwargs: Any) -> Any:
+    """``num_envs`` worlds in dm_env's style, one ``TimeStep`` of arrays per step
+    (:class:`ppfc_mj.env.vec_forms.BatchedDmEnv`; ``.world(w)``: one world's
+    ``dm_env.Environment``)."""
+    from ppfc_mj.env.vec_forms import BatchedDmEnv
+
+    return BatchedDmEnv(scenario, num_envs=num_envs, **kwargs)
+
+
+def make_vec_parallel(scenario: Any, *, num_envs: int, **kwargs: Any) -> Any:
+    """The agent drones of ``num_envs`` worlds as one PettingZoo ``ParallelEnv``
+    (:class:`ppfc_mj.env.vec_forms.BatchedParallelEnv`)."""
+    from ppfc_mj.env.vec_forms import BatchedParallelEnv
+
+    return BatchedParallelEnv(scenario, num_envs=num_envs, **kwargs)

@@ -193,8 +193,9 @@ class BatchCore:
         mode = world.backend.controller_buffers.iv(mode_field)
         mode[self.agents] = vec.ADD if self.residual else vec.SET
         old = self.worlds[w]
-        if old is not None:
+        if old is not None:  # kept for result(finished=True): its record, off the shared row
             old.parts.scene.model.numeric_data[:WORLD] = 0.0
+            old.record = old.record.copy()
             self.finished[w] = old
         self.records[w] = world.record
         world.record = self.records[w]  # a view: the callback and the host read one row
@@ -354,6 +355,30 @@ class BatchCore:
         if world is None:
             raise EnvError(f"world {w} has no finished episode yet")
         return world.result(0.0)
+
+    def write(self, w: int, out: str | Path, *, record: bool = True, force: bool = False,
+              finished: bool = False) -> list[Path]:  # fmt: skip
+        """World ``w``'s episode (``finished``: the one before) as ``ppfc-mj run`` writes a run:
+        ``summary.json`` and (``record``) ``recording.rrd`` in ``out`` (refused where a run is
+        unless ``force``)."""
+        from ppfc_mj.analysis.metrics import summarize
+        from ppfc_mj.outputs import prepare_out_dir, write_json_atomic
+
+        out = Path(out)
+        prepare_out_dir(out, force)
+        result = self.result(w, finished=finished)
+        result.summary = summarize(result)
+        result.summary["env"] = {
+            "control": self.control, "agents": self.agents.tolist(), "residual": self.residual,
+            "world": int(w), "sample": int(self.samples[w]), "reason": str(self.reason[w]),
+        }  # fmt: skip
+        written = [out / "summary.json"]
+        write_json_atomic(written[0], result.summary)
+        if record:
+            from ppfc_mj.record import write_recording
+
+            written.append(write_recording(result, out / "recording.rrd", result.summary))
+        return written
 
     def close(self) -> None:
         """Release the worlds' marks, the control callback and the threads."""
