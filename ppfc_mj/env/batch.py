@@ -137,6 +137,7 @@ class BatchCore:
         self.ended, self.reason = np.zeros(w, bool), np.full(w, "", dtype=object)
         self.episodes, self.samples = np.zeros(w, np.int64), np.full(w, -1, np.int64)
         self.refill_at, self.seen_events = np.zeros(w, np.int64), np.zeros(w, np.int64)
+        self.next_fault = np.zeros(w, np.int64)  # each world's next rotor fault step
         self.funnel = np.zeros((3, w, n, 3))  # rho0, rho_inf, decay per drone and axis
         self.coupling = np.asarray(spec.topology.coupling, dtype=float)
         self.laws: list[ActionLaw] = [None] * w  # type: ignore[list-item]
@@ -216,6 +217,7 @@ class BatchCore:
         for q, v in enumerate((f.rho0, f.rho_inf, f.decay)):
             self.funnel[q, w] = np.broadcast_to(np.asarray(v, float), (self.n_drones, 3))
         self.seen_events[w], self.ended[w], self.reason[w] = 0, False, ""
+        self.next_fault[w] = min((f.step for f in spec.faults), default=np.iinfo(np.int64).max)
 
     def reset_worlds(self, mask: np.ndarray, seed: int | None = None) -> None:
         """Begin the next episode of every world where ``mask`` (``seed``: restart the samples'
@@ -297,12 +299,14 @@ class BatchCore:
         for w in np.flatnonzero(live & (k >= self.refill_at)):
             self.worlds[w].backend.refill(int(k[w]))
             self.refill_at[w] = k[w] + self.worlds[w].backend.inputs.block
-        for w in np.flatnonzero(live):  # rotor faults within the period: up to each, here
+        for w in np.flatnonzero(live & (self.next_fault < end)):  # rotor faults: up to each
             faults = self.worlds[w].spec.faults
             for fault in [f for f in faults if k[w] <= f.step < end[w]]:
                 self._fly(np.arange(w, w + 1), np.array([fault.step - self.records[w, R.K]]))
                 if self.records[w, R.STATUS] == RUNNING:
                     self.worlds[w]._fault(fault, fault.step)
+            later = [f.step for f in faults if f.step >= end[w]]
+            self.next_fault[w] = min(later, default=np.iinfo(np.int64).max)
         counts = np.where(live, end - self.records[:, R.K], 0)
         self._fly(np.arange(w_), counts)
         self._settle(live, n_steps)
@@ -334,7 +338,8 @@ class BatchCore:
         bad = sense & (r[:, R.STATUS] == RUNNING) & ~np.isfinite(self.sensed).all((1, 2))
         if bad.any():  # a non-finite state: the kernel's next step finds it (and stops)
             self._fly(np.flatnonzero(bad), np.ones(int(bad.sum()), np.int64))
-        for w in np.flatnonzero(live & ~self.ended):
+        over = (r[:, R.STATUS] != RUNNING) | (r[:, R.K] > n_steps)
+        for w in np.flatnonzero(live & ~self.ended & over):
             status, code = r[w, R.STATUS], int(r[w, R.CODE])
             if status == callback.STOPPED:
                 self.ended[w] = True

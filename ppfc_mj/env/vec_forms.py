@@ -58,7 +58,7 @@ class BatchedDmEnv:
         live = ~reset & ~core.ended
         core.step(actions, live)
         ended = core.ended & live
-        limit = np.array([r == "time_limit" for r in core.reason])
+        limit = core.reason == "time_limit"
         step_type = np.where(ended, int(dm_env.StepType.LAST), int(dm_env.StepType.MID))
         step_type[reset] = int(dm_env.StepType.FIRST)
         discount = np.where(ended & ~limit, 0.0, 1.0)

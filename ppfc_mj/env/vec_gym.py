@@ -128,7 +128,7 @@ class FormationVectorEnv(VectorEnv):
         live = ~reset & ~core.ended
         core.step(actions, live)
         ended = core.ended & live
-        limit = np.array([r == "time_limit" for r in core.reason])
+        limit = core.reason == "time_limit"
         terminated, truncated = ended & ~limit, ended & limit
         rewards = np.where(live, core.reward.mean(1), 0.0)
         infos = self._infos(live)
