@@ -96,24 +96,9 @@ def _parser() -> argparse.ArgumentParser:
         "--max-memory", type=_size, default=None, metavar="SIZE",
         help="refuse runs estimated to need more, e.g. 3G (default: the memory available)",
     )  # fmt: skip
-    run.add_argument(
-        "--live", nargs="?", const="native", default=None, choices=["native", "web"],
-        help="stream the run to a Rerun viewer while it flies: native (default) spawns the "
-        "viewer, web serves the web viewer on 127.0.0.1 and prints its URL",
-    )  # fmt: skip
-    run.add_argument(
-        "--connect", default=None, metavar="ADDR",
-        help="stream the run to a Rerun viewer already running at ADDR "
-        "(rerun+http://HOST:PORT/proxy, or a port on 127.0.0.1)",
-    )  # fmt: skip
-    run.add_argument(
-        "--video",
-        action="store_true",
-        help="render DIR/video.mp4 after the run and log it into the recording (docs/video.md)",
-    )
-    from ppfc_mj.video import add_video_options
+    from ppfc_mj.video import add_watch_options
 
-    add_video_options(run)
+    add_watch_options(run)  # --live, --connect, --video and the video's options
 
     val = sub.add_parser(
         "validate",
@@ -170,14 +155,20 @@ def _parser() -> argparse.ArgumentParser:
         help="give up when the viewer shows no data after this long (default 180)",
     )
 
-    from ppfc_mj import bench, benchmark, claims, compare, sweep, tune, video  # argparse: cheap
-
-    tools = (bench, compare, claims, sweep, tune, benchmark, video)
-    for tool in tools:  # their own arguments, help and code
+    for tool in _tools():  # their own arguments, help and code
         cmd = sub.add_parser(tool.COMMAND, help=tool.HELP, description=tool.DESCRIPTION,
                              epilog=tool.EPILOG)  # fmt: skip
         tool.add_arguments(cmd)
     return p
+
+
+def _tools() -> tuple:
+    """The commands that live in their own package (``COMMAND``, ``HELP``, ``DESCRIPTION``,
+    ``EPILOG``, ``add_arguments``, ``run_from_args``); importing them is cheap (argparse and
+    strings only, the work is imported inside ``run_from_args``)."""
+    from ppfc_mj import bench, benchmark, claims, compare, sweep, tune, video
+
+    return (bench, compare, claims, sweep, tune, benchmark, video)
 
 
 class _Version(argparse.Action):
@@ -219,18 +210,8 @@ def _main(argv: Sequence[str] | None) -> int:
             return _export(args)
         if args.command == "snapshot":
             return _snapshot(args)
-        if args.command in ("bench", "compare", "claims", "sweep", "tune", "benchmark", "video"):
-            from ppfc_mj import bench, benchmark, claims, compare, sweep, tune, video
-
-            tools = {
-                "bench": bench,
-                "compare": compare,
-                "claims": claims,
-                "sweep": sweep,
-                "tune": tune,
-                "benchmark": benchmark,
-                "video": video,
-            }
+        tools = {tool.COMMAND: tool for tool in _tools()}
+        if args.command in tools:
             return tools[args.command].run_from_args(args)
     except PpfcError as exc:
         print(f"ppfc-mj: error: {exc}", file=sys.stderr)

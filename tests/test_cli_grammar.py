@@ -100,7 +100,7 @@ def test_one_exit_code_table_in_the_top_level_help():
     assert "exit codes (every command):" in text
     for code, meaning in EXIT_CODES:
         assert f"{code:>3}  {meaning}" in text, code
-    assert [c for c, _ in EXIT_CODES] == [0, 1, 2, 3, 4, 130]
+    assert [c for c, _ in EXIT_CODES] == [0, 1, 2, 3, 4, 5, 130]
 
 
 def _err(argv: list[str], capsys) -> tuple[int, str]:

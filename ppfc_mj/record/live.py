@@ -30,7 +30,6 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from ppfc_mj.build import RunSpec
 from ppfc_mj.errors import PpfcError
 from ppfc_mj.record.blueprint import default_blueprint
 from ppfc_mj.record.columns import ColumnSet
@@ -46,6 +45,7 @@ from ppfc_mj.record.scene3d import log_margins, log_world
 from ppfc_mj.record.series import log_distances, log_drone_series
 from ppfc_mj.record.style import Sets
 from ppfc_mj.record.writer import APPLICATION_ID, _log_all, scenario_recording_id
+from ppfc_mj.runspec import RunSpec
 from ppfc_mj.sim.result import RunResult
 
 __all__ = ["LiveStream", "LiveError", "open_live", "proxy_url", "BLOCK_WALL_S"]

@@ -7,6 +7,8 @@ import os
 import sys
 from pathlib import Path
 
+from ppfc_mj.arguments import add_flight
+
 __all__ = ["COMMAND", "HELP", "DESCRIPTION", "EPILOG", "add_arguments", "run_from_args"]
 
 EXIT_DONE, EXIT_INTERRUPTED = 0, 130
@@ -50,12 +52,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help=f"worker processes, threads or a local Ray's CPUs (default: every core, "
                    f"{os.cpu_count()} here); with one, trials run one after the other")  # fmt: skip
-    p.add_argument("--seed", type=int, default=None, metavar="S",
-                   help="the sampler's seed (default: the file's sampler.seed, 0)")  # fmt: skip
-    p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                   help="the duration of every run (default: the sweep's)")  # fmt: skip
-    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a key of the base scenario (repeatable)")  # fmt: skip
+    add_flight(
+        p,
+        "every run",
+        seed_help="the sampler's seed (default: the file's sampler.seed, 0)",
+        duration_help="the duration of every run (s; default: the sweep's)",
+        set_help="override a key of the base scenario (repeatable; the value is YAML)",
+    )
     p.add_argument("--resume", action="store_true",
                    help="continue the tune in DIR (its complete trials are kept)")  # fmt: skip
     p.add_argument("--force", action="store_true",
@@ -79,7 +82,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         print(f"ppfc-mj: error: --duration: must be > 0 (got {args.duration})", file=sys.stderr)
         return 2
     tune = read_tune(args.tune, tuple(args.controllers) if args.controllers else None,
-                     args.trials, args.seed, args.duration, tuple(args.sets))  # fmt: skip
+                     args.trials, args.seed, args.duration, tuple(args.overrides))  # fmt: skip
     out = args.out or Path("runs") / f"tune-{tune.name}"
     for note in tune.sweep.notes:
         print(f"ppfc-mj tune: {note}", file=sys.stderr)

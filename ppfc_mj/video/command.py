@@ -13,6 +13,7 @@ __all__ = [
     "EPILOG",
     "add_arguments",
     "add_video_options",
+    "add_watch_options",
     "video_spec",
     "run_from_args",
     "run_video_spec",
@@ -39,6 +40,26 @@ EPILOG = (
     "0 written, 2 bad input (no such folder or camera, an existing video without --force). "
     "Docs: docs/video.md."
 )
+
+
+def add_watch_options(run: argparse.ArgumentParser) -> None:
+    """``ppfc-mj run``'s ``--live``, ``--connect`` and ``--video`` (with the video's options)."""
+    run.add_argument(
+        "--live", nargs="?", const="native", default=None, choices=["native", "web"],
+        help="stream the run to a Rerun viewer while it flies: native (default) spawns the "
+        "viewer, web serves the web viewer on 127.0.0.1 and prints its URL",
+    )  # fmt: skip
+    run.add_argument(
+        "--connect", default=None, metavar="ADDR",
+        help="stream the run to a Rerun viewer already running at ADDR "
+        "(rerun+http://HOST:PORT/proxy, or a port on 127.0.0.1)",
+    )  # fmt: skip
+    run.add_argument(
+        "--video",
+        action="store_true",
+        help="render DIR/video.mp4 after the run and log it into the recording (docs/video.md)",
+    )
+    add_video_options(run)
 
 
 def add_video_options(p: argparse.ArgumentParser) -> None:
