@@ -63,6 +63,7 @@ nav:
       - Environments: env.md
       - Safety gate: gate.md
       - Recording: recording.md
+      - Watching and video: video.md
       - Platforms: platforms.md
   - Reference:
       - Python API: api.md

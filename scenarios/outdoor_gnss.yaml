@@ -45,3 +45,12 @@ controller:
   command_filter: {natural_frequency: 50, damping: 1.0}
 safety: {distance: 0.25}
 logging: {rate: 100}
+expect:                       # a measurement: outdoor GNSS is too coarse for this formation
+  safe: false
+  because: >-
+    the 2 cm GNSS noise reaches the controller through the filter's estimate: the leader and
+    follower 1, 15 mm above the safety line at their closest in paper_safe (t = 0.65 s), touch
+    (0.246 m at t = 0.66 s), and drone 0's estimated y error leaves its 0.2 m steady funnel at
+    t = 6.5 s; mocap_lab.yaml, the same formation on motion capture, stays safe
+  min_distance_m: {max: 0.25}
+  funnel_breaches: {min: 1}

@@ -58,7 +58,8 @@ STOPS = {  # what happens mid-run: breaches, stops, divergence, faults, contacts
                "thrust_factor: 0.05}, {drone: 2, rotor: 1, time: 0.31, kind: stuck, value: 0}]"),
     "fault_wrench_route": ("rotor_fault", "duration=0.5", "physics.rotor_route=wrench",
                            "faults=[{drone: 1, rotor: 0, time: 0.2, thrust_factor: 0.5}]"),
-    "pid": ("paper", "duration=0.7", "controller.kind=pid"),
+    "pid": ("paper", "duration=1", "controller.kind=pid", "funnel.decay=8",
+            "funnel.rho_inf=0.01"),  # a funnel the practice gains cannot follow: a breach
     "mujoco_resets_the_data": ("../tests/scenarios_fail/diverging", "duration=0.1"),
 }  # fmt: skip
 

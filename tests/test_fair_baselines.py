@@ -67,14 +67,15 @@ def test_pid_residual_is_the_linear_closed_loops_frequency_response():
 
 
 def test_conditional_integration_holds_while_the_thrust_vector_is_cut():
-    """A 5 degree tilt limit and a drone 2 m off in x: the horizontal demand is cut for the
-    first seconds. Logged every control step, the integral never changes over a step that was
-    limited on entry, and changes on the steps that were not (the loop is integrating again)."""
-    scenario = drone("pid", 3.0, (2.0, 0, 1), {"max_tilt_deg": 5.0, "backend": "numpy"},
+    """A 5 degree tilt limit and a drone 0.5 m off in x: the horizontal demand is cut for the
+    first second or so. Logged every control step (row k: the state after step k and that
+    step's flag), the integral never changes in a step that was limited, and changes in the
+    steps that were not (the loop is integrating again)."""
+    scenario = drone("pid", 4.0, (0.5, 0, 1), {"max_tilt_deg": 5.0, "backend": "numpy"},
                      physics={"control_rate": 200, "timestep": 0.005},
                      logging={"rate": 200})  # fmt: skip
     run = simulate(scenario, progress=False)
-    limited = run.series["thrust_limited"][:-1, 0, 0] > 0.5
+    limited = run.series["thrust_limited"][1:, 0, 0] > 0.5  # row k: the step that made I[k]
     step = np.abs(np.diff(run.integral[:, 0], axis=0)).max(axis=1)
     print(f"limited steps {limited.sum()} of {limited.size}; max |dI| while limited "
           f"{step[limited].max():.3g}, while free {step[~limited].max():.3g}")  # fmt: skip
@@ -89,7 +90,11 @@ def test_smc_with_k_above_the_bound_reaches_its_layer_within_the_reaching_time()
     ``|s|`` enters the layer within ``(1/k) ln((k s0 + K - D) / (k phi + K - D))`` and stays."""
     d, start = 0.3, 2.0
     force = [{"amplitude": [0.0, 0.0, d], "frequency": 0.0, "phase": CONSTANT}]
-    scenario = drone("smc", 8.0, (0, 0, 1 + start), force=force)
+    # The surface and linear gain of the earlier rule (lambda 1, k 0.4 /s on z): a reaching
+    # demand k s0 the rotors can give (the theory has no actuator limit; the practice defaults'
+    # k s0 = 92 m/s^2 saturates the rotors for the first 0.3 s).
+    smc = {"smc": {"surface": [2.0, 2.0, 1.0], "linear_gain": [10.0, 1.0, 0.4]}}
+    scenario = drone("smc", 8.0, (0, 0, 1 + start), smc, force=force)
     g = gains(scenario)
     lam, k, big_k, phi = (g[key][2] for key in ("surface", "linear_gain", "switching_gain",
                                                 "boundary_layer"))  # fmt: skip

@@ -17,7 +17,7 @@ def test_every_package_is_installed() -> None:
         ".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "ppfc_mj").rglob("__init__.py")
     }
     assert on_disk <= listed, f"not installed: {sorted(on_disk - listed)}"
-    data = {"ppfc_mj.models", "ppfc_mj.scenarios", "ppfc_mj.tunes"}
+    data = {"ppfc_mj.models", "ppfc_mj.scenarios", "ppfc_mj.tunes", "ppfc_mj.suite"}
     assert listed - on_disk == data, sorted(listed - on_disk)
 
 

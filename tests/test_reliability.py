@@ -117,17 +117,29 @@ def test_a_run_too_big_for_the_disk_is_refused_before_it_flies(small_disk, capsy
     assert not out.exists()  # nothing made
 
 
-def test_a_disk_that_fills_during_the_recording(small_disk, monkeypatch, capsys):
-    """The free-space check passed (as if another process filled the disk after it): Rerun's
-    writer hits ENOSPC. One line, exit 2; the summary written before it intact; no cut
+@pytest.mark.parametrize(
+    ("leave_kib", "duration", "says"),
+    [
+        (160, 2, "needs 1 MiB to open the file"),  # full before Rerun opens the file
+        (1300, 8, "the file was cut"),  # Rerun's writer thread hits ENOSPC part-way
+    ],
+)
+def test_a_disk_that_fills_during_the_recording(small_disk, monkeypatch, capsys, leave_kib,
+                                                duration, says):  # fmt: skip
+    """The free-space check passed (as if another process filled the disk after it): either
+    too little is left for Rerun to open the file (Rerun 0.41 would block for good in
+    ``save()``: refused before), or Rerun's writer hits ENOSPC part-way (it only logs it: the
+    cut file is caught). One line, exit 2; the summary written before it intact; no cut
     recording under any name."""
     monkeypatch.setattr("ppfc_mj.sim.budget.free_disk", lambda path: None)  # unknown: passes
-    _fill(small_disk, 160 << 10)  # the summary fits, the recording (~0.6 MiB) does not
+    _fill(small_disk, leave_kib << 10)  # the summary fits, the recording does not
     out = small_disk / "run"
-    assert main(["run", str(PAPER_SAFE), "--duration", "2", "--quiet", "--out", str(out)]) == 2
+    code = main(["run", str(PAPER_SAFE), "--duration", str(duration), "--quiet", "--out",
+                 str(out)])  # fmt: skip
+    assert code == 2
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("ppfc-mj")]
     assert len(err) == 1 and "recording.rrd: cannot write the recording" in err[0]
-    assert "no space left" in err[0] and "written: " in err[0]
+    assert "no space left" in err[0] and says in err[0] and "written: " in err[0]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed"
     assert sorted(p.name for p in out.iterdir()) == ["scenario.yaml", "summary.json"]

@@ -341,3 +341,11 @@ def test_an_obstacle_clearance_below_its_limit_is_unsafe():
     assert summary["obstacle_clearance_min_m"] < 20 and summary["safe"] is False
     assert not summary["collisions"] and not summary["funnel_breaches"]
     assert verdict_class(summary) == "unsafe"
+
+
+def test_every_row_column_is_named_once():
+    """Two metrics of one name make the row table unreadable (Arrow: "multiple matches")."""
+    from ppfc_mj.sweep.runner import METRICS
+
+    names = [name for name, _ in METRICS]
+    assert len(names) == len(set(names)), sorted({n for n in names if names.count(n) > 1})

@@ -166,7 +166,7 @@ class ActionLaw:
         if self.control == "collective_rates":
             omega = np.column_stack(euler_rates_to_body(phi, theta, rate[:, 0], rate[:, 1],
                                                         rate[:, 2]))  # fmt: skip
-            omega_dot, _ = attitude_rate_loop(zero, omega, action[:, 1:4], zero, 0.0,
+            omega_dot, _ = attitude_rate_loop(zero, omega, action[:, 1:4], zero, zero, 0.0,
                                               inner.rate_gain, 0.0)  # fmt: skip
             torque = body_rate_torque(omega_dot, omega, self.inertia)
             return np.column_stack([action[:, 0], torque])
@@ -178,7 +178,7 @@ class ActionLaw:
         err = wrap_angle(euler - np.column_stack([phi_d, theta_d, yaw]))
         rate_ff = np.column_stack([np.zeros_like(yaw), np.zeros_like(yaw),
                                    _rows(desired.yaw_rate, idx)])  # fmt: skip
-        alpha, _ = attitude_rate_loop(err, rate, rate_ff, zero, inner.angle_gain,
+        alpha, _ = attitude_rate_loop(err, rate, rate_ff, zero, zero, inner.angle_gain,
                                       inner.rate_gain, 0.0)  # fmt: skip
         j = self.inertia
         torque = rigid_body_torque(

@@ -109,15 +109,16 @@ def frame_times(flight: Flight, fps: float) -> np.ndarray:
 def _gl_backend() -> None:
     """``MUJOCO_GL=egl`` where none is chosen and no display exists. MuJoCo picks its GL context
     from ``MUJOCO_GL`` when ``mujoco.rendering.classic.gl_context`` is imported (with ``import
-    mujoco``, usually long before a video): that module is reloaded so the choice takes effect."""
-    if "MUJOCO_GL" in os.environ or os.environ.get("DISPLAY"):
-        return
-    os.environ["MUJOCO_GL"] = "egl"
+    mujoco``, usually long before a video, perhaps before ``MUJOCO_GL`` was set): that module is
+    reloaded whenever it was loaded for another backend than ``MUJOCO_GL`` names now."""
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"
+    want = os.environ.get("MUJOCO_GL", "").lower().strip()
     import importlib
 
     from mujoco.rendering.classic import gl_context
 
-    if getattr(gl_context, "_MUJOCO_GL", "egl") != "egl":
+    if getattr(gl_context, "_MUJOCO_GL", want) != want:
         importlib.reload(gl_context)
 
 

@@ -93,6 +93,7 @@ __all__ = [
     "scenario_recording_id",
     "APPLICATION_ID",
     "RecordingError",
+    "check_room",
     "rrd_complete",
     "TIMELINE",
     "NEAR_FACTOR",
@@ -169,6 +170,7 @@ def save_rrd(
     """
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
+    check_room(path)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
     try:
         # The blueprint ahead of everything in the file: a viewer streaming the file applies it
@@ -193,6 +195,27 @@ def save_rrd(
             raise RecordingError(f"{path}: cannot write the recording: {why}") from exc
         raise
     return path
+
+
+OPEN_ROOM_BYTES = 1 << 20
+"""Free space a recording needs before Rerun opens its file: Rerun 0.41 writes the blueprint
+inside ``save()`` itself and, on a full disk there, blocks for good (its writer thread, later,
+only logs the error and stops: :func:`rrd_complete` catches that)."""
+
+
+def check_room(path: Path) -> None:
+    """Refuse (``RecordingError``) a recording whose folder has less than
+    :data:`OPEN_ROOM_BYTES` free: the disk filled after the run's own check."""
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:
+        return  # a folder that does not exist: Rerun's own error says so
+    if free < OPEN_ROOM_BYTES:
+        raise RecordingError(
+            f"{path}: cannot write the recording: no space left on the device "
+            f"({free / (1 << 20):.2f} MiB free; Rerun needs {OPEN_ROOM_BYTES >> 20} MiB to open "
+            "the file)"
+        )
 
 
 _FOOTER = b"RRF2FOOT"  # what Rerun (0.41) writes last in an .rrd file: magic, then a u32 version

@@ -60,12 +60,15 @@ def add_to_recording(recording: Path, video: VideoInfo) -> None:
     import rerun as rr
     from rerun.chunk import RrdReader
 
+    from ppfc_mj.record.writer import check_room
+
     try:
         entry = RrdReader(recording).recordings()[0]
     except Exception as exc:
         raise PpfcError(f"{recording}: cannot read the recording: {exc}") from None
     parts = [recording.with_name(recording.name + s) for s in (".video.tmp", ".kept.tmp", ".tmp")]
     try:
+        check_room(recording)  # Rerun blocks in save() on a full disk
         rec = rr.RecordingStream(entry.application_id, recording_id=entry.recording_id)
         rec.save(parts[0])
         log_video(rec, video)

@@ -90,14 +90,14 @@ class CascadeSettings:
         return THRUST_MAPPINGS.index(self.thrust_mapping)
 
     @classmethod
-    def from_config(cls, c: Mapping[str, Any], kind: str) -> CascadeSettings:
+    def from_config(cls, c: Mapping[str, Any], kind: str | None = None) -> CascadeSettings:
         """The shared keys of a ``controller`` block; ``kind`` names the baseline's own block
-        (its ``observer`` switch)."""
+        (its ``observer`` switch; ``None``, a controller of one's own: no observer)."""
         f = c["command_filter"]
         return cls(c["max_tilt_deg"], c["min_vertical_thrust"], f["natural_frequency"],
                    f["damping"], c.get("coupling") or "inverse",
                    c.get("thrust_mapping", "tilt_compensated"),
-                   bool(c[kind].get("observer", False)),
+                   bool(kind and (c.get(kind) or {}).get("observer", False)),
                    float(c["observer"]["gain_position"]))  # fmt: skip
 
 

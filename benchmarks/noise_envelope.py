@@ -1,0 +1,85 @@
+"""The noise envelope on estimated states: per controller, the largest sensor-noise scale at
+which the formation is safe in at least 95 % of its samples. Not a test; reads the rows of a
+finished ``ppfc-mj sweep sweeps/noise_envelope_mocap.yaml`` and writes
+``benchmarks/results/noise_envelope.json`` (the README's table is rendered from it)::
+
+    ppfc-mj sweep sweeps/noise_envelope_mocap.yaml -o runs/noise_envelope
+    python benchmarks/noise_envelope.py runs/noise_envelope
+
+A level counts only when every lower level counts too (an envelope, not a lucky level above
+an unsafe one). Each level's safe fraction carries its Wilson 95 % interval.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # run from a checkout
+
+from ppfc_mj.provenance import machine  # noqa: E402
+from ppfc_mj.sweep.aggregate import wilson  # noqa: E402
+
+KEY = "vary.estimator.noise_scale"
+THRESHOLD = 0.95
+
+
+def envelope(rows: list[dict]) -> dict:
+    """``{controller: {"levels": [...], "envelope": scale or None}}`` from a sweep's rows."""
+    counts: dict[str, dict[float, list[int]]] = defaultdict(lambda: defaultdict(lambda: [0, 0]))
+    verdicts: dict[str, dict[float, dict[str, int]]] = defaultdict(
+        lambda: defaultdict(lambda: defaultdict(int))
+    )
+    for r in rows:
+        c = counts[r["controller"]][float(r[KEY])]
+        c[0] += r["verdict"] == "safe"
+        c[1] += 1
+        verdicts[r["controller"]][float(r[KEY])][r["verdict"]] += 1
+    out = {}
+    for kind, levels in counts.items():
+        table, best, ok = [], None, True
+        for scale in sorted(levels):
+            safe, n = levels[scale]
+            lo, hi = wilson(safe, n)
+            frac = safe / n
+            ok = ok and frac >= THRESHOLD
+            if ok:
+                best = scale
+            table.append({"noise_scale": scale, "safe": safe, "samples": n,
+                          "safe_fraction": frac, "wilson95": [lo, hi],
+                          "verdicts": dict(verdicts[kind][scale])})  # fmt: skip
+        out[kind] = {"levels": table, "envelope": best}
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("sweep_dir", type=Path, help="the sweep's output folder (runs.parquet)")
+    p.add_argument("--json", type=Path, default=ROOT / "benchmarks/results/noise_envelope.json")
+    args = p.parse_args(argv)
+    rows = pq.read_table(args.sweep_dir / "runs.parquet").to_pylist()
+    sweep = json.loads((args.sweep_dir / "sweep.json").read_text())
+    report = {
+        "command": "ppfc-mj sweep sweeps/noise_envelope_mocap.yaml; "
+        "python benchmarks/noise_envelope.py DIR",
+        "threshold": THRESHOLD,
+        "duration_s": sweep.get("duration_s", sweep.get("duration")),
+        "controllers": envelope(rows),
+        "machine": machine(),
+    }
+    args.json.write_text(json.dumps(report, indent=2) + "\n")
+    for kind, e in report["controllers"].items():
+        fr = ", ".join(f"{lv['noise_scale']:g}: {lv['safe']}/{lv['samples']}" for lv in e["levels"])
+        print(f"{kind:10s} envelope {e['envelope']}  ({fr})")
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
