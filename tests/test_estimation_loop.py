@@ -53,7 +53,10 @@ def test_ekf_with_noise_tracks_within_its_band_and_logs_innovations():
     assert np.nanstd(innov) < 5 * noise
 
 
-def test_the_compiled_backend_hands_the_estimator_to_the_numpy_loop(capfd):
+def test_the_compiled_backend_hands_the_estimator_to_the_numpy_loop(capfd, monkeypatch):
+    from ppfc_mj.sim import loop
+
+    monkeypatch.setattr(loop, "_NOTICES", set())  # said once per process: maybe said already
     sets = ("duration=0.05",)
     fast = run(build_checked(_scenario("mocap_lab", *sets)))
     assert "the numpy loop runs it" in capfd.readouterr().err

@@ -310,7 +310,9 @@ def test_a_killed_raylet_loses_runs_not_rows_and_resume_flies_them(tmp_path):
             sweep.kill()
     assert sweep.returncode == 5, stderr[-2000:]
     last = stderr.strip().splitlines()[-1]
-    assert last.startswith("ppfc-mj sweep: incomplete: ") and "its Ray node was lost" in last
+    assert last.startswith("ppfc-mj sweep: incomplete: ")
+    # Who notices first depends on timing: the driver (its node lost) or the parent (no node).
+    assert "its Ray node was lost" in last or "no live node left" in last, last
     assert last.endswith(f"ppfc-mj sweep {path} --out {out} --resume")
     assert "safe fraction" in stdout  # the table of what was flown
     rows, report = _rows(out), json.loads((out / SWEEP_JSON).read_text())

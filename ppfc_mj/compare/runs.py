@@ -122,7 +122,7 @@ class Comparison:
 
     def to_json(self) -> dict[str, Any]:
         """``compare.json``: what ran, the table's rows and every controller's full summary."""
-        from ppfc_mj.provenance import VERSION, versions
+        from ppfc_mj.provenance import VERSION, machine, versions
 
         s = self.scenario
         return {
@@ -136,7 +136,7 @@ class Comparison:
             "filter_overrides": {"KIND" + suffix: list(extra) for suffix, extra in
                                  FILTERS.get(self.filter or "", ())},
             "controllers": [r.label for r in self.runs],
-            "ppfc_mj_version": VERSION, "versions": versions(),
+            "ppfc_mj_version": VERSION, "versions": versions(), "machine": machine(),
             "status": "interrupted" if self.interrupted else "completed",
             "notes": list(self.notes),
             "columns": {c.key: {"label": c.label, "unit": c.unit} for c in COLUMNS},
