@@ -274,6 +274,222 @@ def compare_short() -> str:
     return _table(head, rows) + "\n\n" + _source(["claims.json"], d)
 
 
+def _compare_rows(d: dict[str, Any]) -> list[list[Any]]:
+    rows = []
+    for r in d["rows"]:
+        rows.append([r["controller"], r["funnel_breaches"], f"{r['max_funnel_ratio']:.2f}",
+                     f"{100 * r['rms_position_steady_m']:.2f}",
+                     f"{r['min_distance_m']:.3f}", r["collisions"], r["verdict"]])  # fmt: skip
+    return rows
+
+
+_COMPARE_HEAD = ["controller", "funnel breaches", "max abs(E)/rho", "steady RMS error cm",
+                 "min distance m", "contacts", "verdict"]  # fmt: skip
+
+
+def baselines() -> str:
+    """``ppfc-mj compare scenarios/paper_safe.yaml --ablations``: every controller with and
+    without the disturbance observer, the steady RMS error from 10 s on."""
+    d = _load("compare_paper_safe.json")
+    body = _table(_COMPARE_HEAD, _compare_rows(d))
+    note = (f" `ppfc-mj compare scenarios/paper_safe.yaml --ablations`, {d['duration_s']:g} s, "
+            "`on_breach: continue`.")  # fmt: skip
+    return body + "\n\n" + _source(["compare_paper_safe.json"], d) + note
+
+
+def baselines_short() -> str:
+    """The README's comparison: one row per controller, its steady error without and with
+    the disturbance observer (ppfc: without and with its observers and networks)."""
+    d = _load("compare_paper_safe.json")
+    by = {r["controller"]: r for r in d["rows"]}
+    rows = []
+    for kind in ("ppfc", "pid", "smc", "geometric"):
+        r = by[kind]
+        bare = by.get("ppfc-no-estimators" if kind == "ppfc" else kind)
+        obs = by.get(kind if kind == "ppfc" else f"{kind}+observer")
+        rows.append([kind, r["funnel_breaches"], f"{r['max_funnel_ratio']:.2f}",
+                     f"{100 * bare['rms_position_steady_m']:.2f}",
+                     f"{100 * obs['rms_position_steady_m']:.2f}",
+                     f"{r['min_distance_m']:.3f}", r["verdict"]])  # fmt: skip
+    head = ["controller", "funnel breaches", "max abs(E)/rho", "steady RMS cm, no observer",
+            "with the observer", "min distance m", "verdict"]  # fmt: skip
+    return (
+        _table(head, rows)
+        + "\n\n"
+        + _source(["compare_paper_safe.json"], d)
+        + (' ppfc\'s own observers and networks are its "observer"; 40 s, steady from 10 s.')
+    )
+
+
+def estimation() -> str:
+    """``ppfc-mj compare`` of ``mocap_lab.yaml`` and ``outdoor_gnss.yaml``: every controller on
+    estimated states (an EKF between the sensors and the controllers)."""
+    rows, first = [], None
+    for name, file in (("mocap_lab", "compare_mocap_lab.json"),
+                       ("outdoor_gnss", "compare_outdoor_gnss.json")):  # fmt: skip
+        d = _load(file)
+        first = first or d
+        rows += [[f"`{name}`", *r] for r in _compare_rows(d)]
+    body = _table(["scenario", *_COMPARE_HEAD], rows)
+    return body + "\n\n" + _source(["compare_mocap_lab.json", "compare_outdoor_gnss.json"], first)
+
+
+def noise_envelope() -> str:
+    """``benchmarks/noise_envelope.py``: the largest noise scale safe in >= 95 % of samples."""
+    d = _load("noise_envelope.json")
+    levels = [lv["noise_scale"] for lv in next(iter(d["controllers"].values()))["levels"]]
+    rows = []
+    for kind, e in d["controllers"].items():
+        env = e["envelope"]
+        rows.append([kind, "none (unsafe at 1x)" if env is None else f"{env:g}x",
+                     *(f"{lv['safe']}/{lv['samples']}" for lv in e["levels"])])  # fmt: skip
+    head = ["controller", "envelope (>= 95 % safe)", *(f"{x:g}x" for x in levels)]
+    return (
+        _table(head, rows)
+        + "\n\n"
+        + _source(["noise_envelope.json"], d)
+        + (f" `{d['command']}`; safe samples of each noise scale.")
+    )
+
+
+def _wilson(frac: dict[str, Any] | None) -> str:
+    if not frac or frac.get("fraction") is None:
+        return "-"
+    lo, hi = frac["wilson95"]
+    return f"{frac['fraction']:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def tune() -> str:
+    """``ppfc-mj tune tunes/paper_robust.yaml``: tuning and held-out safe fractions."""
+    sys.path.insert(0, str(ROOT))
+    from ppfc_mj.sweep.aggregate import wilson
+
+    d = _load("tune.json")
+    n = d["tuning_samples"][1] + 1
+    rows = []
+    for kind, c in d["controllers"].items():
+        values = c["chosen"].get("values") or [None, None]
+        v = values[0]
+        rms = "-" if len(values) < 2 or values[1] is None else f"{100 * values[1]:.2f}"
+        tuned = None if v is None else {"fraction": v, "wilson95": list(wilson(round(v * n), n))}
+        chosen = c["chosen"]
+        rows.append([kind, c["trials_complete"], _wilson(c.get("untuned_tuning")),
+                     _wilson(tuned), _wilson(c["test"].get("untuned")),
+                     _wilson(c["test"].get("tuned")),
+                     f"trial {chosen['trial']}" if chosen["trial"] is not None else
+                     chosen["source"], rms])  # fmt: skip
+    head = ["controller", "trials", "untuned, tuning samples", "tuned, tuning samples",
+            "untuned, held out", "tuned, held out", "chosen",
+            "its steady RMS error cm"]  # fmt: skip
+    wall = d.get("wall_s")
+    note = f" The whole tune took {wall / 60:.1f} min." if wall else ""
+    return _table(head, rows) + "\n\n" + _source(["tune.json"], d) + note
+
+
+def benchmark_overall() -> str:
+    """``ppfc-mj benchmark``: the overall score (the mean of the tasks' safe fractions) of
+    every controller, filter off and on."""
+    d = _load("benchmark.json")
+    score: dict[str, dict[str, Any]] = {}
+    for r in d["overall"]:
+        score.setdefault(r["controller"], {})[r["filter"]] = r
+    filters = sorted({f for v in score.values() for f in v}, key=["none", "cbf"].index)
+    names = {"none": "no filter", "cbf": "CBF filter"}
+
+    def cell(r: dict[str, Any] | None) -> str:
+        if r is None or r.get("score") is None:
+            return "-"
+        refused = f", {r['refused']} of {r['tasks']} tasks refused (0)" if r.get("refused") else ""
+        return f"{r['score']:.3f}{refused}"
+
+    rows = [[kind, *(cell(v.get(f)) for f in filters)] for kind, v in score.items()]
+    body = _table(["controller", *(f"score, {names[f]}" for f in filters)], rows)
+    wall = d.get("wall_s")
+    note = f" Suite {d['suite']} {d['version']}" + (f", {wall / 60:.0f} min." if wall else ".")
+    return body + "\n\n" + _source(["benchmark.json"], d) + note
+
+
+def _benchmark_tasks(file: str) -> str:
+    d = _load(file)
+    filters = sorted(d["filters"], key=["none", "cbf"].index)
+    kinds = list(d["controllers"])
+    head = ["task", *(f"{k}{'' if f == 'none' else ' + ' + f}" for f in filters for k in kinds)]
+    rows = []
+    for tid, t in d["tasks"].items():
+        cells = []
+        for f in filters:
+            e = t["filters"].get(f, {})
+            for k in kinds:
+                c = (e.get("controllers") or {}).get(k) or {}
+                if e.get("status") == "refused":
+                    cells.append("refused")
+                elif c.get("safe_fraction") is None:
+                    cells.append("-")
+                else:
+                    lo, hi = c["wilson95"]
+                    cells.append(f"{c['safe_fraction']:.2f} [{lo:.2f}, {hi:.2f}]")
+        rows.append([f"`{tid}`", *cells])
+    wall = d.get("wall_s")
+    tuned = f", tuned gains of `{d['tuned']}`" if d.get("tuned") else ", untuned gains"
+    note = f" Safe fraction [Wilson 95 %] per task{tuned}; {wall / 60:.1f} min in all."
+    return _table(head, rows) + "\n\n" + _source([file], d) + note
+
+
+def benchmark_tasks() -> str:
+    """``ppfc-mj benchmark``: every task's safe fraction per controller and filter mode."""
+    return _benchmark_tasks("benchmark.json")
+
+
+def benchmark_tuned() -> str:
+    """``ppfc-mj benchmark --tuned DIR``: the same with the gains ``ppfc-mj tune`` chose."""
+    return _benchmark_tasks("benchmark_tuned.json")
+
+
+def soak() -> str:
+    """``benchmarks/soak.py``: an hour-long flight's memory and time against the estimate."""
+    d = _load("soak.json")
+    rows = [[f"{d['duration_s']:g} s", _mib(d["peak_bytes"]), _mib(d["estimated_peak_bytes"]),
+             f"{d['wall_s']:.0f} s", _mib(d["recording_bytes"]),
+             _mib(d["estimated_recording_bytes"]), "yes" if d.get("recording_complete") else
+             "no"]]  # fmt: skip
+    head = ["flight", "peak memory", "estimate", "wall", "recording.rrd", "estimate", "whole"]
+    return _table(head, rows) + "\n\n" + _source(["soak.json"], d)
+
+
+def video() -> str:
+    """``benchmarks/bench_video.py``: the live stream's cost and the video's render time."""
+    d = _load("video.json")
+    v = d["video"]
+    rows = [[f"`run --live` against a plain run ({d.get('scenario', 'paper.yaml')})",
+             f"{d['live_factor']:.2f}x"],
+            [f"video of the run, {v['size']}, {v['fps']:g} fps, {v['frames']} frames",
+             f"{v['render_s']:.1f} s ({v['frames_per_s']:.0f} frames/s)"]]  # fmt: skip
+    return _table(["what", "measured"], rows) + "\n\n" + _source(["video.json"], d)
+
+
+def env_vec() -> str:
+    """``benchmarks/bench_env.py --vec``: batched worlds against today's single environment."""
+    d = _load("env_vec.json")
+    rows = [[r["worlds"], f"{r['env_steps_per_s']:.0f}", f"{r['agent_steps_per_s']:.0f}",
+             f"{r['vs_single']:.1f}x"] for r in d["rows"]]  # fmt: skip
+    head = ["worlds", "env-steps/s", "agent-steps/s", "vs one make_parallel env"]
+    return _table(head, rows) + "\n\n" + _source(["env_vec.json"], d)
+
+
+def claims_compare() -> str:
+    """The comparisons ``ppfc-mj claims`` flies for rows 15-16: four scenarios, ablations."""
+    d = _claims()
+    rows = []
+    for key, runs in d["runs"].items():
+        if not key.startswith("compare_"):
+            continue
+        name = key.removeprefix("compare_")
+        rows += [[f"`{name}`" if k == 0 else "", *r]
+                 for k, r in enumerate(_compare_rows({"rows": runs}))]  # fmt: skip
+    body = _table(["scenario", *_COMPARE_HEAD], rows)
+    return body + "\n\n" + _source(["claims.json"], d) + f" `{d['command']}`."
+
+
 def exit_codes() -> str:
     """The exit-code table of every command (``ppfc_mj.arguments.EXIT_CODES``)."""
     sys.path.insert(0, str(ROOT))
@@ -318,6 +534,18 @@ TABLES: dict[str, Callable[[], str]] = {
     "claims": claims,
     "claims_short": claims_short,
     "compare_short": compare_short,
+    "baselines": baselines,
+    "baselines_short": baselines_short,
+    "claims_compare": claims_compare,
+    "estimation": estimation,
+    "noise_envelope": noise_envelope,
+    "tune": tune,
+    "benchmark_overall": benchmark_overall,
+    "benchmark_tasks": benchmark_tasks,
+    "benchmark_tuned": benchmark_tuned,
+    "soak": soak,
+    "video": video,
+    "env_vec": env_vec,
 }
 """Table name -> its renderer (each reads its result files under ``benchmarks/results/``)."""
 

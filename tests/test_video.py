@@ -106,3 +106,22 @@ def test_bad_video_options_are_one_line_and_exit_2(run_dir, capsys):
         assert len(err) == 1 and err[0].startswith("ppfc-mj: error:"), err
         assert not out.exists()
     assert VideoSpec("fixed:formation").camera == "fixed:formation"
+
+
+def test_a_poster_frame_is_the_frame_of_its_time(run_dir, tmp_path):
+    """``--poster PNG --poster-time S``: the PNG is the decoded frame nearest S, as an image."""
+    from matplotlib import image
+
+    poster = tmp_path / "poster.png"
+    out = tmp_path / "v.mp4"
+    args = ["video", str(run_dir), "--size", SIZE, "--fps", "10", "--no-record", "--quiet",
+            "-o", str(out), "--poster", str(poster), "--poster-time", "0.6"]  # fmt: skip
+    assert main(args) == 0
+    frames, times = read_frames(out)
+    k = int(np.argmin(np.abs(np.array(times) - 0.6)))
+    png = image.imread(poster)
+    assert png.shape[:2] == frames[k].shape[:2]
+    assert np.abs(png[..., :3] * 255 - frames[k]).max() <= 1.0  # PNG is lossless
+    again = [str(tmp_path / "w.mp4") if a == str(out) else a for a in args]
+    assert main(again) == 2  # the poster exists: refused without --force, before filming
+    assert not (tmp_path / "w.mp4").exists()

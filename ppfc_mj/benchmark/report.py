@@ -113,7 +113,7 @@ def overall(suite: Suite, runs: list[TaskRun], opts: Options) -> list[dict[str, 
 def report(suite: Suite, runs: list[TaskRun], opts: Options, status: str,
            wall_s: float) -> dict[str, Any]:  # fmt: skip
     """``benchmark.json``'s content."""
-    from ppfc_mj.provenance import VERSION, versions
+    from ppfc_mj.provenance import VERSION, machine, versions
 
     tasks: dict[str, Any] = {}
     for tid, task in suite.config.tasks.items():
@@ -134,7 +134,7 @@ def report(suite: Suite, runs: list[TaskRun], opts: Options, status: str,
         "modified": opts.modified, "controllers": list(opts.controllers),
         "filters": sorted({r.filter for r in runs}), "tuned": str(opts.tuned or ""),
         "executor": opts.executor, "wall_s": round(wall_s, 3),
-        "ppfc_mj_version": VERSION, "versions": versions(), "cpu": cpu(),
+        "ppfc_mj_version": VERSION, "versions": versions(), "cpu": cpu(), "machine": machine(),
         "score_rule": "mean over every task of the safe fraction, each task 1/N; a refused or "
                       "unflown task counts 0",
         "overall": overall(suite, runs, opts), "tasks": tasks,

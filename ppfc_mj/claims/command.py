@@ -78,6 +78,8 @@ def claims_report(runs: ClaimRuns, command: str = "ppfc-mj claims") -> dict[str,
             "paper": _brief(runs.paper.summary),
             "paper_no_network": _brief(runs.paper_no_network.summary),
             "compare_paper_safe": [run.row for run in runs.comparison.runs],
+            **{f"compare_{name}": [run.row for run in c.runs]
+               for name, c in runs.adaptation.items()},
         },
     }  # fmt: skip
 

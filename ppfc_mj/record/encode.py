@@ -12,7 +12,7 @@ import numpy as np
 
 from ppfc_mj.errors import PpfcError
 
-__all__ = ["Mp4Writer", "EncodeError", "read_frames", "CODEC"]
+__all__ = ["Mp4Writer", "EncodeError", "read_frames", "write_poster", "CODEC"]
 
 CODEC = "libx264"  # H.264: what Rerun's video asset and every player decode
 CRF = "23"  # x264's constant quality (lower: better, larger)
@@ -88,3 +88,23 @@ def read_frames(path: Path) -> tuple[list[np.ndarray], list[float]]:
             frames.append(frame.to_ndarray(format="rgb24"))
             times.append(float(frame.time))
     return frames, times
+
+
+def write_poster(video: Path, png: Path, time_s: float | None = None) -> float:
+    """The frame of ``video`` nearest ``time_s`` (None: the middle frame) as a PNG at ``png``
+    (matplotlib writes it); returns the frame's time (s).
+
+    Raises:
+        EncodeError: the video cannot be read or the PNG written.
+    """
+    from matplotlib import image
+
+    frames, times = read_frames(video)
+    if not frames:
+        raise EncodeError(f"{video}: no frames")
+    k = len(frames) // 2 if time_s is None else int(np.argmin(np.abs(np.array(times) - time_s)))
+    try:
+        image.imsave(png, frames[k])
+    except OSError as exc:
+        raise EncodeError(f"{png}: cannot write the poster frame: {exc.strerror}") from None
+    return times[k]

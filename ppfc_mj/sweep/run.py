@@ -197,7 +197,7 @@ def execute_items(executor: str, plan: Plan, items: Sequence[Item], controllers:
 def _finish(sweep: Sweep, store: Store, status: str, note: str, skipped: int, wall: float,
             plots: bool) -> SweepOutcome:  # fmt: skip
     from ppfc_mj.outputs import json_safe, write_json_atomic
-    from ppfc_mj.provenance import VERSION, versions
+    from ppfc_mj.provenance import VERSION, machine, versions
     from ppfc_mj.sweep.aggregate import aggregate, write_worst
 
     table = store.merge(status, note)
@@ -215,7 +215,7 @@ def _finish(sweep: Sweep, store: Store, status: str, note: str, skipped: int, wa
         "expected_rows": sweep.config.samples * len(sweep.controllers),
         "resumed_rows": skipped, "wall_s": round(wall, 3), "notes": list(sweep.notes),
         "vary": {k: {d.kind: d.args} for k, d in sweep.config.vary.items()},
-        "ppfc_mj_version": VERSION, "versions": versions(), **agg,
+        "ppfc_mj_version": VERSION, "versions": versions(), "machine": machine(), **agg,
     }  # fmt: skip
     write_json_atomic(out / SWEEP_JSON, json_safe(report))
     files.append(out / SWEEP_JSON)

@@ -145,7 +145,7 @@ def write_outputs(tune: Tune, out: Path, studies: dict[str, Any], tested: dict[s
     import optuna
 
     from ppfc_mj.outputs import json_safe, write_json_atomic
-    from ppfc_mj.provenance import VERSION, versions
+    from ppfc_mj.provenance import VERSION, machine, versions
 
     entries = {kind: _entry(tune, kind, s, tested) for kind, s in studies.items()}
     files = []
@@ -170,6 +170,7 @@ def write_outputs(tune: Tune, out: Path, studies: dict[str, Any], tested: dict[s
         "sampler": {**c.sampler.model_dump(mode="json"), "optuna": optuna.__version__,
                     "resume_reseed": "seed + the trials already in the study"},
         "controllers": entries, "ppfc_mj_version": VERSION, "versions": versions(),
+        "machine": machine(),
     }  # fmt: skip
     write_json_atomic(out / TUNE_JSON, json_safe(report))
     files.append(out / TUNE_JSON)

@@ -86,6 +86,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a scenario's duration, s (scenario only)")  # fmt: skip
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key (scenario only; repeatable)")  # fmt: skip
+    p.add_argument(
+        "--poster",
+        type=Path,
+        default=None,
+        metavar="PNG",
+        help="also write one frame as a PNG (a poster frame for a README or a talk)",
+    )
+    p.add_argument(
+        "--poster-time",
+        type=float,
+        default=None,
+        metavar="S",
+        help="the poster frame's simulated time (default: the middle of the run)",
+    )
     p.add_argument("--no-record", action="store_true",
                    help="do not log the video into the run folder's recording.rrd")  # fmt: skip
     p.add_argument("--force", action="store_true", help="overwrite an existing video")
@@ -125,6 +139,8 @@ def run_from_args(args: argparse.Namespace) -> int:
 
     spec = video_spec(args)
     source, progress = args.source, sys.stderr.isatty() and not args.quiet
+    if args.poster is not None and args.poster.exists() and not args.force:
+        raise PpfcError(f"{args.poster}: already exists; pass --force to overwrite")
     if not source.exists():
         raise PpfcError(f"{source}: no such run folder or scenario file")
     if source.is_dir():
@@ -148,6 +164,11 @@ def run_from_args(args: argparse.Namespace) -> int:
     where = "" if source.is_file() or args.no_record else f"; in {source / RECORDING} at /video"
     print(f"wrote {info.path} ({info.frames} frames, {info.width}x{info.height}, "
           f"{info.fps:g} fps){where}")  # fmt: skip
+    if args.poster is not None:
+        from ppfc_mj.record.encode import write_poster
+
+        at = write_poster(info.path, args.poster, args.poster_time)
+        print(f"wrote {args.poster} (the frame at t = {at:.2f} s)")
     return EXIT_DONE
 
 
