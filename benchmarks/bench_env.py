@@ -53,6 +53,7 @@ from pd_policy_gym import pd_policy  # noqa: E402
 import ppfc_mj  # noqa: E402
 from ppfc_mj.api import build_checked  # noqa: E402
 from ppfc_mj.env import make, make_gym, make_parallel, make_vec  # noqa: E402
+from ppfc_mj.provenance import machine  # noqa: E402
 from ppfc_mj.sim.loop import run  # noqa: E402
 
 PAPER = ROOT / "scenarios" / "paper.yaml"
@@ -198,8 +199,7 @@ def main_vec(args: argparse.Namespace) -> int:
                     "control acceleration, PD policy",
         "duration_s": args.duration, "threads": args.threads, "today_make_parallel": today,
         "make_vec": {str(w): r for w, r in rows.items()},
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
-                    "processor": platform.processor() or platform.machine(),
+        "machine": {**machine(), "python": platform.python_version(),
                     "load_average_1min": [round(load0, 2), round(os.getloadavg()[0], 2)]},
     }  # fmt: skip
     args.out.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import signal
 import socket
 import subprocess
@@ -36,6 +35,8 @@ def _free_port() -> int:
 
 
 def main() -> None:
+    from ppfc_mj.provenance import machine
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "paper.yaml")
     p.add_argument("--repeat", type=int, default=3, help="runs of each kind (best counts)")
@@ -75,7 +76,11 @@ def main() -> None:
                 live.append(time.perf_counter() - t0)
         finally:
             server.send_signal(signal.SIGINT)
-            server.wait(timeout=60)
+            try:
+                server.wait(timeout=60)
+            except subprocess.TimeoutExpired:  # a server that will not stop: it measured nothing
+                server.kill()
+                server.wait()
         width, height = parse_size(args.size)
         video = VideoSpec("chase", args.fps, width, height)
         t0 = time.perf_counter()
@@ -84,7 +89,7 @@ def main() -> None:
     out = {
         "scenario": str(args.scenario.relative_to(ROOT)),
         "duration_s": spec.scenario.duration,
-        "machine": f"{platform.node()} {os.cpu_count()} cores",
+        "machine": machine(),
         "load_average_before": load0,
         "load_average_after": os.getloadavg(),
         "run_s_best": min(plain),

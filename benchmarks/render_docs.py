@@ -274,11 +274,16 @@ def compare_short() -> str:
     return _table(head, rows) + "\n\n" + _source(["claims.json"], d)
 
 
+def _cm(x: float | None) -> str:
+    """A length in m as cm (``n/a`` where none was measured, e.g. a run that diverged)."""
+    return "n/a" if x is None else (f"{100 * x:.2f}" if x < 1 else f"{100 * x:.0f}")
+
+
 def _compare_rows(d: dict[str, Any]) -> list[list[Any]]:
     rows = []
     for r in d["rows"]:
         rows.append([r["controller"], r["funnel_breaches"], f"{r['max_funnel_ratio']:.2f}",
-                     f"{100 * r['rms_position_steady_m']:.2f}",
+                     _cm(r["rms_position_steady_m"]),
                      f"{r['min_distance_m']:.3f}", r["collisions"], r["verdict"]])  # fmt: skip
     return rows
 
@@ -308,8 +313,7 @@ def baselines_short() -> str:
         bare = by.get("ppfc-no-estimators" if kind == "ppfc" else kind)
         obs = by.get(kind if kind == "ppfc" else f"{kind}+observer")
         rows.append([kind, r["funnel_breaches"], f"{r['max_funnel_ratio']:.2f}",
-                     f"{100 * bare['rms_position_steady_m']:.2f}",
-                     f"{100 * obs['rms_position_steady_m']:.2f}",
+                     _cm(bare["rms_position_steady_m"]), _cm(obs["rms_position_steady_m"]),
                      f"{r['min_distance_m']:.3f}", r["verdict"]])  # fmt: skip
     head = ["controller", "funnel breaches", "max abs(E)/rho", "steady RMS cm, no observer",
             "with the observer", "min distance m", "verdict"]  # fmt: skip
@@ -448,11 +452,14 @@ def benchmark_tuned() -> str:
 def soak() -> str:
     """``benchmarks/soak.py``: an hour-long flight's memory and time against the estimate."""
     d = _load("soak.json")
-    rows = [[f"{d['duration_s']:g} s", _mib(d["peak_bytes"]), _mib(d["estimated_peak_bytes"]),
-             f"{d['wall_s']:.0f} s", _mib(d["recording_bytes"]),
-             _mib(d["estimated_recording_bytes"]), "yes" if d.get("recording_complete") else
-             "no"]]  # fmt: skip
-    head = ["flight", "peak memory", "estimate", "wall", "recording.rrd", "estimate", "whole"]
+    e = d["estimate"]
+    rec = d.get("recording_bytes")
+    rows = [[f"`{d['scenario']}`, {d['duration_s']:g} s", _mib(d["peak_bytes"]),
+             _mib(e["peak_bytes"]), f"{d['wall_s']:.0f} s", f"{e['total_s']:.0f} s",
+             _mib(rec) if rec else "-", _mib(e["recording_bytes"]) if rec else "-",
+             "yes" if d.get("recording_whole") else "no"]]  # fmt: skip
+    head = ["flight", "peak memory", "estimate", "wall", "estimate", "recording.rrd",
+            "estimate", "recording whole"]  # fmt: skip
     return _table(head, rows) + "\n\n" + _source(["soak.json"], d)
 
 
@@ -460,9 +467,9 @@ def video() -> str:
     """``benchmarks/bench_video.py``: the live stream's cost and the video's render time."""
     d = _load("video.json")
     v = d["video"]
-    rows = [[f"`run --live` against a plain run ({d.get('scenario', 'paper.yaml')})",
-             f"{d['live_factor']:.2f}x"],
-            [f"video of the run, {v['size']}, {v['fps']:g} fps, {v['frames']} frames",
+    rows = [[f"`run --live` against the same run without it (`{d['scenario']}`, "
+             f"{d['duration_s']:g} s)", f"{d['live_factor']:.2f}x the wall time"],
+            [f"the run's video, {v['size']}, {v['fps']:g} fps, {v['frames']} frames",
              f"{v['render_s']:.1f} s ({v['frames_per_s']:.0f} frames/s)"]]  # fmt: skip
     return _table(["what", "measured"], rows) + "\n\n" + _source(["video.json"], d)
 
@@ -470,10 +477,52 @@ def video() -> str:
 def env_vec() -> str:
     """``benchmarks/bench_env.py --vec``: batched worlds against today's single environment."""
     d = _load("env_vec.json")
-    rows = [[r["worlds"], f"{r['env_steps_per_s']:.0f}", f"{r['agent_steps_per_s']:.0f}",
-             f"{r['vs_single']:.1f}x"] for r in d["rows"]]  # fmt: skip
-    head = ["worlds", "env-steps/s", "agent-steps/s", "vs one make_parallel env"]
-    return _table(head, rows) + "\n\n" + _source(["env_vec.json"], d)
+    today = d["today_make_parallel"]
+    rows = [["1 (`make_parallel`, one world)", f"{today['env_steps_per_s']:.0f}",
+             f"{today['agent_steps_per_s']:.0f}", "1x"]]  # fmt: skip
+    for w, r in d["make_vec"].items():
+        rows.append([f"{w} (`make_vec`, {d['threads']} threads)", f"{r['env_steps_per_s']:.0f}",
+                     f"{r['agent_steps_per_s']:.0f}", f"{r['over_today']:g}x"])  # fmt: skip
+    head = ["worlds", "env-steps/s", "agent-steps/s", "vs one world today"]
+    return _table(head, rows) + "\n\n" + _source(["env_vec.json"], d) + f" {d['scenario']}."
+
+
+def more_short() -> str:
+    """The README's other figures, one row each: the long flight, the video, the batched
+    worlds, the estimator's cost."""
+    soak_d, video_d, env_d = _load("soak.json"), _load("video.json"), _load("env_vec.json")
+    speed_d = _load("speed.json")
+    ratio = {(r["drones"], r.get("engine", "python")): r["ratio"] for r in speed_d["rows"]
+             if r["route"] == "actuators"}  # fmt: skip
+    engines = sorted({e for _, e in ratio}, key=lambda e: e != "callback")
+    rows = [["the closed loop against bare `mj_step` (per-rotor actuators)",
+             "; ".join(f"{n} drones {ratio[(n, engines[0])]:.2f}x" for n in (4, 64)
+                       if (n, engines[0]) in ratio) + f" ({engines[0]} engine)",
+             "[speed.md](docs/speed.md)"]]  # fmt: skip
+    rows += [[f"an hour-long flight (`{soak_d['scenario']}`, recorded)",
+             f"peak memory {_mib(soak_d['peak_bytes'])} (estimate "
+             f"{_mib(soak_d['estimate']['peak_bytes'])}), {soak_d['wall_s'] / 60:.1f} min",
+             "[reliability.md](docs/reliability.md)"]]  # fmt: skip
+    v = video_d["video"]
+    rows.append([f"a {video_d['duration_s']:g} s run's video, {v['size']}, {v['fps']:g} fps",
+                 f"{v['render_s']:.0f} s to render; `--live` costs "
+                 f"{video_d['live_factor']:.2f}x", "[video.md](docs/video.md)"])  # fmt: skip
+    w = max(env_d["make_vec"], key=int)
+    best = max(env_d["make_vec"].values(), key=lambda r: r["agent_steps_per_s"])
+    rows.append([f"batched worlds (`make_vec`, up to {w}, 4 drones each)",
+                 f"{best['agent_steps_per_s'] / 1e3:.0f} k agent-steps/s, "
+                 f"{best['over_today']:g}x one world today", "[env.md](docs/env.md)"])  # fmt: skip
+    try:
+        est = _load("bench_estimator.json")
+        r = est["rows"][0]
+        rows.append(["the EKF in the closed loop, 4 drones",
+                     f"{r['estimator_ratio']:.2f}x the loop without it (target 1.3x)",
+                     "[estimation.md](docs/estimation.md)"])  # fmt: skip
+    except FileNotFoundError:
+        est = None
+    files = ["speed.json", "soak.json", "video.json", "env_vec.json",
+             *(["bench_estimator.json"] if est else [])]  # fmt: skip
+    return _table(["what", "measured", "more"], rows) + "\n\n" + _source(files, soak_d)
 
 
 def claims_compare() -> str:
@@ -546,6 +595,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "soak": soak,
     "video": video,
     "env_vec": env_vec,
+    "more_short": more_short,
 }
 """Table name -> its renderer (each reads its result files under ``benchmarks/results/``)."""
 

@@ -99,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "soak.json",
                    help="where the report goes")  # fmt: skip
     args = p.parse_args(argv)
+    from ppfc_mj.provenance import machine
+
     record = not args.no_record
     est = estimate_for(args.scenario, args.duration, record)
     print(f"soak: {args.scenario.name} for {args.duration:g} s; estimated {est.describe()}",
@@ -110,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenario": str(args.scenario.relative_to(ROOT)) if args.scenario.is_relative_to(ROOT)
         else str(args.scenario),
         "duration_s": args.duration, "recording": record, "cpus": os.cpu_count(),
-        "load_average_at_start": os.getloadavg()[0],
+        "load_average_at_start": os.getloadavg()[0], "machine": machine(),
         "estimate": {"peak_bytes": est.peak_bytes, "log_bytes": est.log_bytes,
                      "recording_bytes": est.recording_bytes, "total_s": round(est.total_s, 1)},
         **r,

@@ -232,3 +232,11 @@ def test_an_internal_error_outside_the_loop_still_leaves_a_summary(tmp_path, mon
     summary = json.loads((out / "summary.json").read_text())
     assert (summary["status"], summary["safe"]) == ("error", None)
     assert "KeyError" in summary["reason"]
+
+
+def test_the_estimate_knows_the_recordings_groups():
+    """The memory model's group count is the recording's (its groups decide what is held)."""
+    from ppfc_mj.record.writer import SENDS_PER_RUN
+    from ppfc_mj.sim.budget import REC_GROUPS
+
+    assert REC_GROUPS == SENDS_PER_RUN

@@ -9,10 +9,11 @@ The model: the result arrays are one float64 row per logged sample, ``(n_rows, n
 (``width`` values per drone: :data:`~ppfc_mj.sim.result.PLANT_SERIES` and the controller's
 telemetry); everything else grows like the drones (the MuJoCo model, the buffers, the static
 parts of the recording) or, for the a-priori certificate, a few numbers per pair. Peak memory
-is ``MEM_BASE + MEM_PER_DRONE n + LOG_FACTOR log`` (plus ``REC_BASE + REC_PER_DRONE n`` with
-the recording). The constants are fitted, with a margin, to the peak resident memory of
-``ppfc-mj run`` on the reference machine (2 cores; 64, 256 and 1024 drones, 0.5 to 20 s, with
-and without the recording); ``python benchmarks/bench_scale.py`` measures them again and prints
+is ``MEM_BASE + MEM_PER_DRONE n + LOG_FACTOR log`` (plus ``REC_BASE + REC_PER_DRONE n +
+REC_GROUP_COPIES log / groups`` with the recording: it holds about two of its groups of drones
+at once, and a few drones make few, large groups). The constants are fitted, with a margin, to
+the peak resident memory of ``ppfc-mj run`` on the reference machine (2 cores; 64, 256 and 1024
+drones, 0.5 to 20 s, with and without the recording; 4 drones for an hour, ``soak.py``); ``python benchmarks/bench_scale.py`` measures them again and prints
 each estimate beside the measurement. The time is the closed loop's cost per physics step
 measured by ``ppfc-mj bench`` (``benchmarks/results/speed.json``) times the steps, plus the
 scene build and the recording: a rough figure, right to within a factor of about two.
@@ -52,6 +53,10 @@ MiB = 1 << 20
 MEM_BASE = 200 * MiB  # Python, numpy, MuJoCo, numba and the loaded kernel
 MEM_PER_DRONE = int(0.26 * MiB)  # model, data, buffers, topology and certificate shares
 REC_BASE, REC_PER_DRONE = 120 * MiB, int(0.30 * MiB)  # the recording's static parts
+REC_GROUPS = 16  # ppfc_mj.record.writer.SENDS_PER_RUN: the drones' series go in this many groups
+REC_GROUP_COPIES = 2.75  # groups' worth of the log held while recording: the group being encoded,
+# the next one built, their Arrow columns (benchmarks/soak.py: 4 drones for 3600 s, one drone a
+# group, peaked 0.6 x the log above the other terms: 2.4 groups; 2.75 leaves a margin)
 LOG_FACTOR = 1.35  # the log, the summary's temporaries and the recording's columns
 RRD_PER_DRONE, RRD_PER_LOG = int(0.07 * MiB), 1.2  # recording.rrd on disk
 # Closed loop per physics step, us: a + b n + c n^2 (ppfc-mj bench, 2-core reference machine).
@@ -104,15 +109,25 @@ def _width(spec: RunSpec) -> int:
     return sum(w for _, w in shapes.values())
 
 
-def _recording_extra(n: int) -> int:
-    """What the recording adds to the peak of ``n`` drones, bytes."""
-    return REC_BASE + REC_PER_DRONE * n
+def _group_share(n: int) -> float:
+    """The share of the log one recording group holds (``max(1, n // REC_GROUPS)`` drones)."""
+    return max(1, n // REC_GROUPS) / max(n, 1)
+
+
+def _recording_extra(n: int, log_bytes: float = 0.0) -> int:
+    """What the recording adds to the peak of ``n`` drones with ``log_bytes`` of results."""
+    return int(REC_BASE + REC_PER_DRONE * n + REC_GROUP_COPIES * _group_share(n) * log_bytes)
+
+
+def _log_factor(n: int, recording: bool) -> float:
+    """Peak bytes per byte of log: the log itself and what the summary and recording build."""
+    return LOG_FACTOR + (REC_GROUP_COPIES * _group_share(n) if recording else 0.0)
 
 
 def _peak(n: int, log_bytes: float, recording: bool) -> float:
     """The model's peak memory of ``n`` drones and ``log_bytes`` of results, bytes."""
     fixed = MEM_BASE + MEM_PER_DRONE * n + (_recording_extra(n) if recording else 0)
-    return fixed + LOG_FACTOR * log_bytes
+    return fixed + _log_factor(n, recording) * log_bytes
 
 
 def estimate(spec: RunSpec, *, recording: bool = True) -> Estimate:
@@ -196,7 +211,8 @@ def check_fits(spec: RunSpec, est: Estimate, limit: int, limit_name: str) -> Non
     if est.peak_bytes <= limit:
         return
     s = spec.scenario
-    room = (limit - _peak(est.n_drones, 0, est.recording)) / LOG_FACTOR  # bytes of log that fit
+    room = (limit - _peak(est.n_drones, 0, est.recording)) / _log_factor(est.n_drones,
+                                                                        est.recording)  # fmt: skip
     hints = []
     if room > est.row_bytes:
         rows = int(room // est.row_bytes)
@@ -212,7 +228,7 @@ def check_fits(spec: RunSpec, est: Estimate, limit: int, limit_name: str) -> Non
                      else f"{most} drones at most")  # fmt: skip
     fix = "; it fits with " + " or ".join(hints) if hints else "; nothing smaller fits"
     if est.recording:
-        fix += f" (--no-record saves {size(_recording_extra(est.n_drones))})"
+        fix += f" (--no-record saves {size(_recording_extra(est.n_drones, est.log_bytes))})"
     where = s.source_file or "<scenario>"
     raise BudgetError(
         f"{where}: the run would need ~{size(est.peak_bytes)} of memory, more than {limit_name} "
