@@ -13,8 +13,9 @@ is ``MEM_BASE + MEM_PER_DRONE n + LOG_FACTOR log`` (plus ``REC_BASE + REC_PER_DR
 REC_GROUP_COPIES log / groups`` with the recording: it holds about two of its groups of drones
 at once, and a few drones make few, large groups). The constants are fitted, with a margin, to
 the peak resident memory of ``ppfc-mj run`` on the reference machine (2 cores; 64, 256 and 1024
-drones, 0.5 to 20 s, with and without the recording; 4 drones for an hour, ``soak.py``); ``python benchmarks/bench_scale.py`` measures them again and prints
-each estimate beside the measurement. The time is the closed loop's cost per physics step
+drones, 0.5 to 20 s, with and without the recording; 4 drones for an hour, ``soak.py``);
+``python benchmarks/bench_scale.py`` measures them again and prints each estimate beside the
+measurement. The time is the closed loop's cost per physics step
 measured by ``ppfc-mj bench`` (``benchmarks/results/speed.json``) times the steps, plus the
 scene build and the recording: a rough figure, right to within a factor of about two.
 
