@@ -434,7 +434,7 @@ def _benchmark_tasks(file: str) -> str:
                     cells.append(f"{c['safe_fraction']:.2f} [{lo:.2f}, {hi:.2f}]")
         rows.append([f"`{tid}`", *cells])
     wall = d.get("wall_s")
-    tuned = f", tuned gains of `{d['tuned']}`" if d.get("tuned") else ", untuned gains"
+    tuned = ", the gains `--tuned` read" if d.get("tuned") else ", untuned gains"
     note = f" Safe fraction [Wilson 95 %] per task{tuned}; {wall / 60:.1f} min in all."
     return _table(head, rows) + "\n\n" + _source([file], d) + note
 
@@ -485,6 +485,19 @@ def env_vec() -> str:
                      f"{r['agent_steps_per_s']:.0f}", f"{r['over_today']:g}x"])  # fmt: skip
     head = ["worlds", "env-steps/s", "agent-steps/s", "vs one world today"]
     return _table(head, rows) + "\n\n" + _source(["env_vec.json"], d) + f" {d['scenario']}."
+
+
+def estimator_cost() -> str:
+    """``ppfc-mj bench --drones 4 --backend numpy --estimator ekf``: the closed loop with the EKF
+    against the same numpy loop without it."""
+    d = _load("bench_estimator.json")
+    rows = []
+    for r in d["rows"]:
+        if "estimator_ratio" in r:
+            rows.append([r["drones"], r["route"], _fmt(r["estimator_base_us"]),
+                         _fmt(r["estimator_us"]), f"{r['estimator_ratio']:.2f}x"])  # fmt: skip
+    head = ["drones", "route", "without us/step", "with the EKF us/step", "ratio (target 1.3x)"]
+    return _table(head, rows) + "\n\n" + _source(["bench_estimator.json"], d)
 
 
 def more_short() -> str:
@@ -596,6 +609,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "video": video,
     "env_vec": env_vec,
     "more_short": more_short,
+    "estimator_cost": estimator_cost,
 }
 """Table name -> its renderer (each reads its result files under ``benchmarks/results/``)."""
 
