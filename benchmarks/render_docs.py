@@ -111,14 +111,6 @@ def speed() -> str:
     return body + "\n\n" + _source(["speed.json", "speed_1024.json"], a)
 
 
-def speed_short() -> str:
-    """The README's rows: 4, 64 and 1024 drones."""
-    a, b = _load("speed.json"), _load("speed_1024.json")
-    rows = [r for r in a["rows"] if r["drones"] in (4, 64)] + b["rows"]
-    body = _table(_SPEED_HEAD[:5], [r[:5] for r in _speed_rows(rows)])
-    return body + "\n\n" + _source(["speed.json", "speed_1024.json"], a)
-
-
 def speed_paper() -> str:
     """The paper scenario's closed loop, end to end, and the kernel's compile time."""
     a = _load("speed.json")
@@ -259,19 +251,6 @@ def claims_short() -> str:
         + "\n\n"
         + _source(["claims.json"], d)
     )
-
-
-def compare_short() -> str:
-    """``paper_safe.yaml`` flown by ppfc, pid and smc, as ``ppfc-mj claims`` flies it."""
-    d = _claims()
-    rows = []
-    for r in d["runs"]["compare_paper_safe"]:
-        rows.append([r["controller"], f"{r['min_distance_m']:.3f}", r["collisions"],
-                     r["funnel_breaches"], f"{r['max_funnel_ratio']:.2f}",
-                     f"{r['final_position_error_m']:.3f}", r["verdict"]])  # fmt: skip
-    head = ["controller", "min distance m", "contacts", "funnel breaches", "max abs(E)/rho",
-            "error m", "verdict"]  # fmt: skip
-    return _table(head, rows) + "\n\n" + _source(["claims.json"], d)
 
 
 def _cm(x: float | None) -> str:
@@ -587,7 +566,6 @@ TABLES: dict[str, Callable[[], str]] = {
     "exit_codes": exit_codes,
     "cli_grammar": cli_grammar,
     "speed": speed,
-    "speed_short": speed_short,
     "speed_paper": speed_paper,
     "speed_controllers": speed_controllers,
     "env": env,
@@ -595,7 +573,6 @@ TABLES: dict[str, Callable[[], str]] = {
     "sweep": sweep,
     "claims": claims,
     "claims_short": claims_short,
-    "compare_short": compare_short,
     "baselines": baselines,
     "baselines_short": baselines_short,
     "claims_compare": claims_compare,

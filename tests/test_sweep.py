@@ -288,7 +288,8 @@ def test_a_killed_raylet_loses_runs_not_rows_and_resume_flies_them(tmp_path):
     on disk: exit 5 with the table and a last line saying how to resume, no row with a worker
     or node status; ``--resume`` on the local pool then flies every lost run."""
     pytest.importorskip("ray")
-    path = _sweep_file(tmp_path, "raylet", samples=16, controllers="[ppfc]",
+    # 30 s runs (a few tenths of a second each): the kill lands while most are still to fly.
+    path = _sweep_file(tmp_path, "raylet", samples=16, controllers="[ppfc]", duration=30.0,
                        vary="vary:\n  funnel.rho0: {uniform: [2.7, 3.0]}\n")  # fmt: skip
     out = tmp_path / "out"
     sweep = subprocess.Popen(
