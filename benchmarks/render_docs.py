@@ -92,15 +92,19 @@ def _table(head: list[str], rows: list[list[Any]]) -> str:
     return "\n".join(lines)
 
 
+_ENGINES = {"python": "loop", "callback": "callback"}
+
+
 def _speed_rows(rows: list[dict[str, Any]]) -> list[list[Any]]:
     return [
-        [r["drones"], r["route"], _fmt(r["bare_us"]), _fmt(r["closed_us"]), f"{r['ratio']:.2f}",
+        [r["drones"], r["route"], _ENGINES.get(r.get("engine", "python"), r.get("engine")),
+         _fmt(r["bare_us"]), _fmt(r["closed_us"]), f"{r['ratio']:.2f}",
          f"{r['closed_us_per_drone']:.1f}", _fmt(r["real_time_factor"], 2)]
         for r in rows
     ]  # fmt: skip
 
 
-_SPEED_HEAD = ["drones", "route", "bare us/step", "closed loop us/step", "ratio",
+_SPEED_HEAD = ["drones", "route", "engine", "bare us/step", "closed loop us/step", "ratio",
                "us per drone-step", "real-time factor"]  # fmt: skip
 
 
