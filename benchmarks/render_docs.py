@@ -139,11 +139,12 @@ def speed_controllers() -> str:
     rows = []
     for kind, rep in d["controllers"].items():
         for r in rep["rows"]:
-            rows.append([kind, r["route"], _fmt(r["bare_us"]), _fmt(r["closed_us"]),
+            engine = _ENGINES.get(r.get("engine", "python"))
+            rows.append([kind, r["route"], engine, _fmt(r["bare_us"]), _fmt(r["closed_us"]),
                          f"{r['ratio']:.2f}"])  # fmt: skip
     inner = next(iter(d["controllers"].values()))
-    body = _table(["controller", "route (4 drones)", "bare us/step", "closed loop us/step",
-                   "ratio"], rows)  # fmt: skip
+    body = _table(["controller", "route (4 drones)", "engine", "bare us/step",
+                   "closed loop us/step", "ratio"], rows)  # fmt: skip
     return body + "\n\n" + _source(["speed_controllers.json"], inner) + f" `{d['command']}`."
 
 
