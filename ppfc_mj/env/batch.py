@@ -134,6 +134,8 @@ class BatchCore:
         self.sensed = np.zeros((w, n, 3 * len(vec.SENSED)))
         self.obs = np.zeros((w, a, observation_width()))
         self.reward = np.zeros((w, a))
+        self._err, self._nearest = np.zeros((w, a, 3)), np.full((w, a), np.inf)
+        self._agent_index = np.asarray(self.agents, dtype=np.int64)
         self.ended, self.reason = np.zeros(w, bool), np.full(w, "", dtype=object)
         self.episodes, self.samples = np.zeros(w, np.int64), np.full(w, -1, np.int64)
         self.refill_at, self.seen_events = np.zeros(w, np.int64), np.zeros(w, np.int64)
@@ -256,26 +258,11 @@ class BatchCore:
             self.worlds[w].backend.refill(int(ks[w]))  # a finished world's last block
             self.refill_at[w] = ks[w] + self.worlds[w].backend.inputs.block
         vec.sense_many(self.table[:, 2], ks, self.sensed)
-        s = self.sensed[:, self.agents]  # (W, A, 24)
-        full = self.sensed
-        xt, vt = full[..., 0:3] - full[..., 12:15], full[..., 3:6] - full[..., 15:18]
-        e = np.einsum("ij,wjc->wic", self.coupling, xt)[:, self.agents]
-        e_dot = np.einsum("ij,wjc->wic", self.coupling, vt)[:, self.agents]
         t = (ks * self.dt)[:, None, None]
-        rho = funnel_value(*self.funnel, t)[0][:, self.agents]
-        pos = full[..., 0:3]
-        diff = pos[:, None, :, :] - pos[:, :, None, :]  # [w, i, j] = X_j - X_i
-        dist = np.sqrt((diff * diff).sum(-1))
-        dist[:, np.arange(self.n_drones), np.arange(self.n_drones)] = np.inf
-        near = dist.argmin(-1)[:, self.agents]  # ties: the lower index
-        d = np.take_along_axis(dist[:, self.agents], near[..., None], -1)[..., 0]
-        rel = np.take_along_axis(diff[:, self.agents], near[..., None, None], 2)[:, :, 0]
-        rel = np.where(np.isfinite(d)[..., None], rel, 0.0)
-        parts = [xt[:, self.agents], vt[:, self.agents], e, e_dot, s[..., 6:9], s[..., 9:12],
-                 rho, s[..., 18:21], rel, d[..., None]]  # fmt: skip
-        obs = np.concatenate(parts, axis=-1)
-        self.obs[which] = obs[which]
-        self.reward[which] = self.reward_fn.batch(e, d)[which]
+        rho = funnel_value(*self.funnel[:, :, self.agents], t)[0]  # (W, A, 3), the law
+        vec.observe_many(self.sensed, self.coupling, self._agent_index, which,
+                         np.ascontiguousarray(rho), self.obs, self._err, self._nearest)  # fmt: skip
+        self.reward[which] = self.reward_fn.batch(self._err, self._nearest)[which]
 
     def step(self, actions: np.ndarray, live: np.ndarray | None = None) -> None:
         """One control period of the worlds of ``live`` (default: every world not ended) with

@@ -47,8 +47,8 @@ from ppfc_mj.sim.kernel import (
     _read_state,
 )
 
-__all__ = ["agent_controller", "sense_many", "put_many", "fly_many", "SENSED", "KEEP", "SET",
-           "ADD"]  # fmt: skip
+__all__ = ["agent_controller", "sense_many", "observe_many", "put_many", "fly_many", "SENSED",
+           "KEEP", "SET", "ADD"]  # fmt: skip
 
 KEEP, SET, ADD = 0, 1, 2  # the agents' wrench per drone: ignored, instead, added
 SENSED = ("position", "velocity", "euler", "euler_rate", "desired_position",
@@ -141,6 +141,44 @@ def sense_many(records, ks, out):
             for i in range(src.shape[0]):
                 for c in range(3):
                     out[w, i, 3 * s + c] = src[i, c]
+
+
+@njit(nogil=True, cache=True)
+def observe_many(sensed, coupling, agents, which, rho, obs, err, nearest):
+    """The agents' observation rows of the worlds of ``which`` from :func:`sense_many`'s
+    ``sensed`` ``(W, n, 24)``: per agent ``i`` (28 values, ``ppfc_mj.env.batch.OBSERVATION``)
+    ``X~ = X - X_d``, ``X~_dot``, ``E = H X~``, ``E_dot``, Euler angles, their rates, ``rho``
+    (given, ``(W, A, 3)``), the desired acceleration, the vector to the nearest other drone
+    (zeros without one) and its distance (``inf`` without one). ``err`` ``(W, A, 3)``
+    gets ``E``, ``nearest`` ``(W, A)`` the distance. Array plumbing only: no law here."""
+    n = sensed.shape[1]
+    for w in range(sensed.shape[0]):
+        if not which[w]:
+            continue
+        s = sensed[w]
+        for a in range(agents.shape[0]):
+            i, o = agents[a], obs[w, a]
+            for c in range(3):
+                o[c] = s[i, c] - s[i, 12 + c]
+                o[3 + c] = s[i, 3 + c] - s[i, 15 + c]
+                e, e_dot = 0.0, 0.0
+                for j in range(n):
+                    e += coupling[i, j] * (s[j, c] - s[j, 12 + c])
+                    e_dot += coupling[i, j] * (s[j, 3 + c] - s[j, 15 + c])
+                o[6 + c], o[9 + c], err[w, a, c] = e, e_dot, e
+                o[12 + c], o[15 + c] = s[i, 6 + c], s[i, 9 + c]
+                o[18 + c], o[21 + c] = rho[w, a, c], s[i, 18 + c]
+            best, near = np.inf, -1
+            for j in range(n):
+                if j != i:
+                    d2 = 0.0
+                    for c in range(3):
+                        d2 += (s[j, c] - s[i, c]) ** 2
+                    if np.sqrt(d2) < best:
+                        best, near = np.sqrt(d2), j
+            for c in range(3):
+                o[24 + c] = s[near, c] - s[i, c] if near >= 0 else 0.0
+            o[27], nearest[w, a] = best, best
 
 
 @njit(nogil=True, cache=True)
