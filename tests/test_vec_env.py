@@ -172,3 +172,27 @@ def test_pettingzoo_parallel_api_test():
     assert len(env.possible_agents) == 8 and env.possible_agents[5] == "w1_drone1"
     parallel_api_test(env, num_cycles=10)
     env.close()
+
+
+def test_the_compiled_acceleration_law_is_the_numpy_law():
+    """``acceleration`` actions: the batched worlds' compiled inner loops give the numpy action
+    law's wrench (the same laws called on scalars) on random states and clipped actions of
+    three worlds with sampled masses, to rounding (numpy's vectorized and the scalar
+    transcendentals may differ in the last bit)."""
+    from types import SimpleNamespace
+
+    env = make_vec(REALISTIC, num_envs=3, control="acceleration", terminate_on=(),
+                   overrides=["duration=0.1"], vary=JITTER, threads=1)  # fmt: skip
+    env.reset(seed=3)
+    core = env.core
+    rng = np.random.default_rng(11)
+    rows = len(core.law.mass)
+    s = rng.normal(size=(rows, core.sensed.shape[2]))
+    s[:, 6:9] *= 0.6  # angles well inside the tilt floor
+    act = core.law.clip(5.0 * rng.normal(size=(rows, 3)))
+    meas = SimpleNamespace(euler=s[:, 6:9], euler_rate=s[:, 9:12])
+    ref = core.law.wrench(act, meas, SimpleNamespace(yaw=s[:, 21], yaw_rate=s[:, 22]))
+    got = core._wrench(act, s)
+    assert np.abs(ref).max() > 1.0
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+    env.close()

@@ -233,6 +233,18 @@ class BatchCore:
         except PpfcError as exc:
             raise EnvError(f"a sampled episode cannot be built: {exc}") from None
         self.law = ActionLaw.stack(self.laws)
+        if self.control == "acceleration":  # its inner loops compiled (the same laws)
+            law = self.law
+            self._law_mass = np.ascontiguousarray(law.mass.reshape(-1), dtype=float)
+            self._law_max_tan = np.broadcast_to(np.asarray(law.max_tan, float),
+                                                self._law_mass.shape).copy()  # fmt: skip
+            step = vec.acceleration_step()
+            self._acceleration = step.function
+            s0 = np.zeros((len(self._law_mass), 3 * len(vec.SENSED)))
+            step.prepare(np.zeros((len(self._law_mass), 3)), s0, self._law_mass,
+                         np.ascontiguousarray(law.min_uz, dtype=float), self._law_max_tan,
+                         np.ascontiguousarray(law.inertia, dtype=float), 0.0, 0.0, 0.0,
+                         np.empty((len(self._law_mass), 4)))  # fmt: skip
         self._sense(np.asarray(mask, bool))
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -275,10 +287,8 @@ class BatchCore:
             low, high = self.bounds()
             act = np.minimum(np.maximum(np.asarray(actions, float).reshape(act.shape), low), high)
         s = self.sensed[:, self.agents].reshape(w_ * a_, -1)
-        meas = SimpleNamespace(euler=s[:, 6:9], euler_rate=s[:, 9:12])
-        desired = SimpleNamespace(yaw=s[:, 21], yaw_rate=s[:, 22])
         wrench = np.zeros((w_, self.n_drones, 4))
-        wrench[:, self.agents] = self.law.wrench(act, meas, desired).reshape(w_, a_, 4)
+        wrench[:, self.agents] = self._wrench(act, s).reshape(w_, a_, 4)
         vec.put_many(self.table[:, 2], self._wrench_field, wrench)
         n_steps = self.worlds[0].spec.timing.n_steps
         k = self.records[:, R.K].copy()
@@ -297,6 +307,20 @@ class BatchCore:
         counts = np.where(live, end - self.records[:, R.K], 0)
         self._fly(np.arange(w_), counts)
         self._settle(live, n_steps)
+
+    def _wrench(self, act: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``(W A, 4)`` the agents' wrench of ``act`` from their sensed rows ``s``: the action
+        law's :meth:`~ppfc_mj.env.actions.ActionLaw.wrench`, compiled for ``acceleration``
+        (:func:`ppfc_mj.sim.vec.acceleration_step`, the same laws; a test holds them equal)."""
+        law = self.law
+        if self.control != "acceleration":
+            meas = SimpleNamespace(euler=s[:, 6:9], euler_rate=s[:, 9:12])
+            return law.wrench(act, meas, SimpleNamespace(yaw=s[:, 21], yaw_rate=s[:, 22]))
+        out = np.empty((len(act), 4))
+        self._acceleration(0, act, s, self._law_mass, law.min_uz, self._law_max_tan, law.inertia,
+                           float(law.lift[2]), float(law.inner.angle_gain),
+                           float(law.inner.rate_gain), out)  # fmt: skip
+        return out
 
     def _fly(self, idx: np.ndarray, counts: np.ndarray) -> None:
         counts = np.maximum(counts, 0).astype(np.int64)

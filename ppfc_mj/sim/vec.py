@@ -32,7 +32,25 @@ import numpy as np
 from numba import carray, njit
 
 from ppfc_mj.control.base import CompiledController
-from ppfc_mj.jitkit import Layout, ext_f64, f64_pointer, fv2, i64_pointer, iv1, iv2, void_pointer
+from ppfc_mj.control.laws.attitude import rigid_body_torque, wrap_angle
+from ppfc_mj.control.laws.pid import attitude_rate_loop
+from ppfc_mj.control.laws.position import (
+    collective_thrust,
+    desired_roll_pitch,
+    limit_thrust_vector,
+    virtual_input,
+)
+from ppfc_mj.jitkit import (
+    CompiledStep,
+    Layout,
+    ext_f64,
+    f64_pointer,
+    fv2,
+    i64_pointer,
+    iv1,
+    iv2,
+    void_pointer,
+)
 from ppfc_mj.lawkit import compiled_part
 from ppfc_mj.sim.callback import _RLEN, RUNNING, R, _mj_step
 from ppfc_mj.sim.kernel import (
@@ -47,8 +65,8 @@ from ppfc_mj.sim.kernel import (
     _read_state,
 )
 
-__all__ = ["agent_controller", "sense_many", "observe_many", "put_many", "fly_many", "SENSED",
-           "KEEP", "SET", "ADD"]  # fmt: skip
+__all__ = ["agent_controller", "sense_many", "observe_many", "put_many", "fly_many",
+           "acceleration_step", "SENSED", "KEEP", "SET", "ADD"]  # fmt: skip
 
 KEEP, SET, ADD = 0, 1, 2  # the agents' wrench per drone: ignored, instead, added
 SENSED = ("position", "velocity", "euler", "euler_rate", "desired_position",
@@ -179,6 +197,67 @@ def observe_many(sensed, coupling, agents, which, rho, obs, err, nearest):
             for c in range(3):
                 o[24 + c] = s[near, c] - s[i, c] if near >= 0 else 0.0
             o[27], nearest[w, a] = best, best
+
+
+def _make_acceleration(version: int):
+    """The ``acceleration`` action's inner loops, compiled over every agent row (the laws of
+    :meth:`ppfc_mj.env.actions.ActionLaw.wrench`, called on scalars: no copy of a law)."""
+
+    def step(k, act, s, mass, min_uz, max_tan, inertia, lift_z, angle_gain, rate_gain, out):
+        if k < 0:
+            return version
+        for r in range(act.shape[0]):
+            m, phi, theta, yaw = mass[r], s[r, 6], s[r, 7], s[r, 21]
+            ux, uy, uz = limit_thrust_vector(
+                virtual_input(act[r, 0], 0.0, 0.0, 0.0, 0.0, m),
+                virtual_input(act[r, 1], 0.0, 0.0, 0.0, 0.0, m),
+                virtual_input(act[r, 2], 0.0, 0.0, 0.0, lift_z, m),
+                min_uz[r],
+                max_tan[r],
+            )
+            phi_d, theta_d = desired_roll_pitch(ux, uy, uz, yaw)
+            alpha = np.empty(3)
+            for c, (want, ff) in enumerate(((phi_d, 0.0), (theta_d, 0.0), (yaw, s[r, 22]))):
+                alpha[c] = attitude_rate_loop(
+                    wrap_angle(s[r, 6 + c] - want),
+                    s[r, 9 + c],
+                    ff,
+                    0.0,
+                    0.0,
+                    angle_gain,
+                    rate_gain,
+                    0.0,
+                )[0]
+            out[r, 0] = collective_thrust(ux, uy, uz, phi, theta, False)
+            out[r, 1], out[r, 2], out[r, 3] = rigid_body_torque(
+                alpha[0],
+                alpha[1],
+                alpha[2],
+                phi,
+                theta,
+                s[r, 9],
+                s[r, 10],
+                s[r, 11],
+                inertia[r, 0],
+                inertia[r, 1],
+                inertia[r, 2],
+            )
+        return version
+
+    return step
+
+
+_ACCELERATION: list[CompiledStep] = []
+
+
+def acceleration_step() -> CompiledStep:
+    """The compiled ``acceleration`` action law (built once per process, cached by law digest)."""
+    if not _ACCELERATION:
+        import sys
+
+        _ACCELERATION.append(CompiledStep(_make_acceleration, "batched acceleration law",
+                                          sys.modules[__name__]))  # fmt: skip
+    return _ACCELERATION[0]
 
 
 @njit(nogil=True, cache=True)
