@@ -61,7 +61,7 @@ LAYERS: list[tuple[str, ...]] = [
 ]
 BASE = set(LAYERS[0])  # the base modules may use one another (no circles, checked below)
 MAX_LINES = 500
-MAX_COMPILED_LINES = 525  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
+MAX_COMPILED_LINES = 520  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
 # (350 until issue 17: the callback engine, ppfc_mj/sim/callback.py, adds about 85 lines of
 # compiled orchestration, no law: the control callback that finds a world through mjData, the
 # world step around the same kernel with the loop's breach and contact bookkeeping, and the
@@ -70,7 +70,7 @@ MAX_COMPILED_LINES = 525  # the orchestration's compiled code: ppfc_mj/sim and p
 # orchestration, no law: the wrapped controller step that puts the agents' wrench rows after
 # the controller's own, and three loops over many worlds' records: sense with the kernel's own
 # functions, put the agents' rows, mj_step without the GIL.)
-# (490 until the batched observation: sim/vec.py's observe_many, 35 lines, no law (the
+# (490 until the batched observation: sim/vec.py's observe_many, 30 lines, no law (the
 # funnel stays the numpy law's): the differences, the coupling product and the nearest drone of
 # every agent of every world, which in numpy cost more than the physics of a period at W = 1.)
 # Exempt from it: the law rooms, whose compiled parts are laws written beside their numpy twins

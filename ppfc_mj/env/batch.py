@@ -136,6 +136,7 @@ class BatchCore:
         self.reward = np.zeros((w, a))
         self._err, self._nearest = np.zeros((w, a, 3)), np.full((w, a), np.inf)
         self._agent_index = np.asarray(self.agents, dtype=np.int64)
+        self._acceleration = None  # the compiled action law, once the first law is stacked
         self.ended, self.reason = np.zeros(w, bool), np.full(w, "", dtype=object)
         self.episodes, self.samples = np.zeros(w, np.int64), np.full(w, -1, np.int64)
         self.refill_at, self.seen_events = np.zeros(w, np.int64), np.zeros(w, np.int64)
@@ -233,18 +234,12 @@ class BatchCore:
         except PpfcError as exc:
             raise EnvError(f"a sampled episode cannot be built: {exc}") from None
         self.law = ActionLaw.stack(self.laws)
-        if self.control == "acceleration":  # its inner loops compiled (the same laws)
-            law = self.law
-            self._law_mass = np.ascontiguousarray(law.mass.reshape(-1), dtype=float)
-            self._law_max_tan = np.broadcast_to(np.asarray(law.max_tan, float),
-                                                self._law_mass.shape).copy()  # fmt: skip
-            step = vec.acceleration_step()
+        if self.control == "acceleration" and self._acceleration is None:
+            step = vec.acceleration_step()  # its inner loops compiled (the same laws)
+            rows = len(self.law.mass)
+            step.prepare(np.zeros((rows, 3)), np.zeros((rows, 3 * len(vec.SENSED))),
+                         *self._acceleration_args(), np.empty((rows, 4)))  # fmt: skip
             self._acceleration = step.function
-            s0 = np.zeros((len(self._law_mass), 3 * len(vec.SENSED)))
-            step.prepare(np.zeros((len(self._law_mass), 3)), s0, self._law_mass,
-                         np.ascontiguousarray(law.min_uz, dtype=float), self._law_max_tan,
-                         np.ascontiguousarray(law.inertia, dtype=float), 0.0, 0.0, 0.0,
-                         np.empty((len(self._law_mass), 4)))  # fmt: skip
         self._sense(np.asarray(mask, bool))
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -312,15 +307,19 @@ class BatchCore:
         """``(W A, 4)`` the agents' wrench of ``act`` from their sensed rows ``s``: the action
         law's :meth:`~ppfc_mj.env.actions.ActionLaw.wrench`, compiled for ``acceleration``
         (:func:`ppfc_mj.sim.vec.acceleration_step`, the same laws; a test holds them equal)."""
-        law = self.law
         if self.control != "acceleration":
+            law = self.law
             meas = SimpleNamespace(euler=s[:, 6:9], euler_rate=s[:, 9:12])
             return law.wrench(act, meas, SimpleNamespace(yaw=s[:, 21], yaw_rate=s[:, 22]))
         out = np.empty((len(act), 4))
-        self._acceleration(0, act, s, self._law_mass, law.min_uz, self._law_max_tan, law.inertia,
-                           float(law.lift[2]), float(law.inner.angle_gain),
-                           float(law.inner.rate_gain), out)  # fmt: skip
+        self._acceleration(0, act, s, *self._acceleration_args(), out)
         return out
+
+    def _acceleration_args(self) -> tuple:
+        """The stacked law's parameters as :func:`ppfc_mj.sim.vec.acceleration_step` takes them."""
+        law = self.law
+        return (law.mass.reshape(-1), law.min_uz, law.max_tan, law.inertia, float(law.lift[2]),
+                float(law.inner.angle_gain), float(law.inner.rate_gain))  # fmt: skip
 
     def _fly(self, idx: np.ndarray, counts: np.ndarray) -> None:
         counts = np.maximum(counts, 0).astype(np.int64)

@@ -25,6 +25,8 @@ the wrench the rotors really produced, as in ``ppfc-mj run``. The kernel is the 
 
 from __future__ import annotations
 
+import functools
+import sys
 from enum import IntEnum
 from typing import Any
 
@@ -174,27 +176,22 @@ def observe_many(sensed, coupling, agents, which, rho, obs, err, nearest):
         if not which[w]:
             continue
         s = sensed[w]
+        x, v = s[:, 0:3] - s[:, 12:15], s[:, 3:6] - s[:, 15:18]  # every drone's X~, X~_dot
         for a in range(agents.shape[0]):
             i, o = agents[a], obs[w, a]
-            for c in range(3):
-                o[c] = s[i, c] - s[i, 12 + c]
-                o[3 + c] = s[i, 3 + c] - s[i, 15 + c]
-                e, e_dot = 0.0, 0.0
-                for j in range(n):
-                    e += coupling[i, j] * (s[j, c] - s[j, 12 + c])
-                    e_dot += coupling[i, j] * (s[j, 3 + c] - s[j, 15 + c])
-                o[6 + c], o[9 + c], err[w, a, c] = e, e_dot, e
-                o[12 + c], o[15 + c] = s[i, 6 + c], s[i, 9 + c]
-                o[18 + c], o[21 + c] = rho[w, a, c], s[i, 18 + c]
             best, near = np.inf, -1
             for j in range(n):
-                if j != i:
-                    d2 = 0.0
-                    for c in range(3):
-                        d2 += (s[j, c] - s[i, c]) ** 2
-                    if np.sqrt(d2) < best:
-                        best, near = np.sqrt(d2), j
+                d = np.sqrt((s[j, 0] - s[i, 0]) ** 2 + (s[j, 1] - s[i, 1]) ** 2
+                            + (s[j, 2] - s[i, 2]) ** 2)  # fmt: skip
+                if j != i and d < best:
+                    best, near = d, j
             for c in range(3):
+                e, e_dot = 0.0, 0.0
+                for j in range(n):
+                    e, e_dot = e + coupling[i, j] * x[j, c], e_dot + coupling[i, j] * v[j, c]
+                o[c], o[3 + c], o[6 + c], o[9 + c], err[w, a, c] = x[i, c], v[i, c], e, e_dot, e
+                o[12 + c], o[15 + c] = s[i, 6 + c], s[i, 9 + c]
+                o[18 + c], o[21 + c] = rho[w, a, c], s[i, 18 + c]
                 o[24 + c] = s[near, c] - s[i, c] if near >= 0 else 0.0
             o[27], nearest[w, a] = best, best
 
@@ -247,17 +244,10 @@ def _make_acceleration(version: int):
     return step
 
 
-_ACCELERATION: list[CompiledStep] = []
-
-
+@functools.cache
 def acceleration_step() -> CompiledStep:
     """The compiled ``acceleration`` action law (built once per process, cached by law digest)."""
-    if not _ACCELERATION:
-        import sys
-
-        _ACCELERATION.append(CompiledStep(_make_acceleration, "batched acceleration law",
-                                          sys.modules[__name__]))  # fmt: skip
-    return _ACCELERATION[0]
+    return CompiledStep(_make_acceleration, "batched acceleration law", sys.modules[__name__])
 
 
 @njit(nogil=True, cache=True)
