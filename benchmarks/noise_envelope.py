@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections import defaultdict
+from collections import Counter, defaultdict
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -32,28 +32,20 @@ THRESHOLD = 0.95
 
 def envelope(rows: list[dict]) -> dict:
     """``{controller: {"levels": [...], "envelope": scale or None}}`` from a sweep's rows."""
-    counts: dict[str, dict[float, list[int]]] = defaultdict(lambda: defaultdict(lambda: [0, 0]))
-    verdicts: dict[str, dict[float, dict[str, int]]] = defaultdict(
-        lambda: defaultdict(lambda: defaultdict(int))
-    )
+    verdicts: dict[str, dict[float, Counter]] = defaultdict(lambda: defaultdict(Counter))
     for r in rows:
-        c = counts[r["controller"]][float(r[KEY])]
-        c[0] += r["verdict"] == "safe"
-        c[1] += 1
         verdicts[r["controller"]][float(r[KEY])][r["verdict"]] += 1
     out = {}
-    for kind, levels in counts.items():
+    for kind, levels in verdicts.items():
         table, best, ok = [], None, True
         for scale in sorted(levels):
-            safe, n = levels[scale]
+            safe, n = levels[scale]["safe"], levels[scale].total()
             lo, hi = wilson(safe, n)
-            frac = safe / n
-            ok = ok and frac >= THRESHOLD
-            if ok:
-                best = scale
+            ok = ok and safe / n >= THRESHOLD
+            best = scale if ok else best
             table.append({"noise_scale": scale, "safe": safe, "samples": n,
-                          "safe_fraction": frac, "wilson95": [lo, hi],
-                          "verdicts": dict(verdicts[kind][scale])})  # fmt: skip
+                          "safe_fraction": safe / n, "wilson95": [lo, hi],
+                          "verdicts": dict(levels[scale])})  # fmt: skip
         out[kind] = {"levels": table, "envelope": best}
     return out
 
