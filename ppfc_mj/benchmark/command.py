@@ -131,11 +131,13 @@ def run_from_args(args: argparse.Namespace) -> int:
               f"tasks) x {len(opts.controllers)} controller(s) x filter {opts.filter} on "
               f"{opts.executor} into {out}")  # fmt: skip
 
-    started = []
+    started = False
 
     def on_task(task: str, filt: str, k: int, n: int) -> None:
+        nonlocal started
         if not started:  # once every task is planned: bad input stays one line
-            started.append(say(header))
+            started = True
+            say(header)
         say(f"ppfc-mj benchmark: [{k}/{n}] {task}, filter {filt}")
 
     t0 = time.perf_counter()
