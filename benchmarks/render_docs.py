@@ -472,15 +472,18 @@ def env_vec() -> str:
 
 
 def estimator_cost() -> str:
-    """``ppfc-mj bench --drones 4 --backend numpy --estimator ekf``: the closed loop with the EKF
-    against the same numpy loop without it."""
+    """``ppfc-mj bench --drones 4 --backend numpy --estimator ekf``: the numpy loop without an
+    estimator, with the compiled EKF and with its numpy twin."""
     d = _load("bench_estimator.json")
     rows = []
     for r in d["rows"]:
         if "estimator_ratio" in r:
             rows.append([r["drones"], r["route"], _fmt(r["estimator_base_us"]),
-                         _fmt(r["estimator_us"]), f"{r['estimator_ratio']:.2f}x"])  # fmt: skip
-    head = ["drones", "route", "without us/step", "with the EKF us/step", "ratio (target 1.3x)"]
+                         _fmt(r["estimator_us"]), f"{r['estimator_ratio']:.2f}x",
+                         _fmt(r["estimator_numpy_us"]),
+                         f"{r['estimator_numpy_ratio']:.2f}x"])  # fmt: skip
+    head = ["drones", "route", "without us/step", "compiled EKF us/step",
+            "ratio (target 1.3x)", "numpy EKF us/step", "ratio"]  # fmt: skip
     return _table(head, rows) + "\n\n" + _source(["bench_estimator.json"], d)
 
 
@@ -513,7 +516,7 @@ def more_short() -> str:
         est = _load("bench_estimator.json")
         r = est["rows"][0]
         rows.append(["the EKF in the closed loop, 4 drones",
-                     f"{r['estimator_ratio']:.2f}x the loop without it (target 1.3x)",
+                     f"{r['estimator_ratio']:.2f}x the numpy loop without it (target 1.3x)",
                      "[estimation.md](docs/estimation.md)"])  # fmt: skip
     except FileNotFoundError:
         est = None

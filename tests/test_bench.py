@@ -188,8 +188,8 @@ def test_duration_sets_the_steps_of_every_row_and_set_reaches_every_run(fake, ca
 
 
 def test_the_estimator_row_and_its_target(monkeypatch, tmp_path, capsys):
-    """``--estimator ekf``: a real short run of both loops (numpy), the ratio of the two, and
-    its target at 4 drones, naming what it measures."""
+    """``--estimator ekf``: a real short run of the numpy loop with the compiled filter, its
+    numpy twin and neither, the ratios, and the target at 4 drones, naming what it measures."""
     monkeypatch.chdir(tmp_path)
     args = ["--drones", "4", "--routes", "wrench", "--steps", "100", "--repeat", "1", "--quick"]
     code = bench.main([*args, "--backend", "numpy", "--estimator", "ekf", "-o", "b.json"])
@@ -200,4 +200,7 @@ def test_the_estimator_row_and_its_target(monkeypatch, tmp_path, capsys):
     assert row["estimator_ratio"] == pytest.approx(
         row["estimator_us"] / row["estimator_base_us"], rel=1e-2
     )
-    assert "closed loop with estimator.kind ekf / without it (numpy loop), 4 drones" in out
+    assert row["estimator_numpy_ratio"] == pytest.approx(
+        row["estimator_numpy_us"] / row["estimator_base_us"], rel=1e-2
+    )
+    assert "estimator.kind ekf (compiled) / without it (numpy loop), 4 drones" in out

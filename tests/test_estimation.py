@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
+from ppfc_mj.estimation.compiled import CompiledFilter
 from ppfc_mj.estimation.filters import EstimatorSpec, make_estimator
 from ppfc_mj.rotation import quat_exp, quat_mul, quat_wxyz_to_matrix
 
@@ -34,16 +35,17 @@ def _spec(kind="ekf", *, acc=0.05, bw=1e-3, gyro=0.01, gw=1e-4, fix=0.02, att=0.
 
 
 def _fly(spec: EstimatorSpec, n: int, steps: int, seed: int, *, every: int = 5,
-         velocity: float = 0.5, rate: float = 0.0):  # fmt: skip
+         velocity: float = 0.5, rate: float = 0.0, make=make_estimator):  # fmt: skip
     """Constant-velocity truth for ``n`` independent drones (body rates ``rate`` about z);
-    the estimates, the truth and the EKF's covariances at every step."""
+    the estimates, the truth and the EKF's covariances at every step (``make``: the numpy
+    filters, or their compiled twin)."""
     rng = np.random.default_rng(seed)
     p = rng.normal(0, 1, (n, 3))
     v = np.full((n, 3), velocity)
     q = np.tile([1.0, 0, 0, 0], (n, 1))
     b = np.sqrt(spec.accel_bias_var) * rng.standard_normal((n, 3))  # world frame
     bg = np.sqrt(spec.gyro_bias_var) * rng.standard_normal((n, 3))
-    est = make_estimator(spec, p, v, q)
+    est = make(spec, p, v, q)
     w = np.zeros((n, 3))
     w[:, 2] = rate
     hist_p = [p.copy()]
@@ -68,7 +70,8 @@ def _fly(spec: EstimatorSpec, n: int, steps: int, seed: int, *, every: int = 5,
         rd = Rd(f, gyro, fix, np.full(n, ok), att, np.full(n, ok))
         e = est.step(c, rd)
         row = {"p": p - e.position, "v": v - e.velocity, "b": b - est.b, "innov":
-               est.logged["innovation_position"].copy()}  # fmt: skip
+               est.logged["innovation_position"].copy(), "estimate": e,
+               "logged": {k: a.copy() for k, a in est.logged.items()}}  # fmt: skip
         if spec.kind == "ekf":
             row["P"] = est.P.copy()
             th = np.stack(quat_mul(*(q * [1, -1, -1, -1]).T, *est.q.T), axis=-1)  # q^-1 q_hat
@@ -118,9 +121,10 @@ def test_ekf_innovation_is_white():
 
 
 @pytest.mark.parametrize("kind", ["ekf", "complementary"])
-def test_zero_noise_estimate_equals_truth(kind):
+@pytest.mark.parametrize("make", [make_estimator, CompiledFilter], ids=["numpy", "compiled"])
+def test_zero_noise_estimate_equals_truth(kind, make):
     spec = _spec(kind, acc=0, bw=0, gyro=0, gw=0, fix=0, att=0, bias0=0, gbias0=0)
-    rows = _fly(spec, 3, 300, seed=3, rate=0.7)
+    rows = _fly(spec, 3, 300, seed=3, rate=0.7, make=make)
     worst = max(max(np.abs(r["p"]).max(), np.abs(r["v"]).max()) for r in rows)
     assert worst < 1e-9
 
@@ -136,3 +140,22 @@ def test_latency_compensation_removes_the_ramp_bias(every):
     lag = speed * delay * DT
     assert abs(bias[False] - lag) < 0.25 * lag, bias  # the estimate trails by v * latency
     assert abs(bias[True]) < 0.05 * lag, bias
+
+
+@pytest.mark.parametrize("kind", ["ekf", "complementary"])
+@pytest.mark.parametrize(("delay", "compensate"), [(0, True), (3, True), (3, False)])
+def test_compiled_filter_equals_the_numpy_filter(kind, delay, compensate):
+    """The compiled twin calls the same laws in the same order: every estimate, covariance and
+    logged series equal to 1e-12 (NaN where the numpy filter's is), turning, with late fixes."""
+    spec = _spec(kind, delay=delay, compensate=compensate)
+    ref = _fly(spec, 5, 400, seed=5, every=2, rate=0.3)
+    got = _fly(spec, 5, 400, seed=5, every=2, rate=0.3, make=CompiledFilter)
+    for a, b in zip(ref, got, strict=True):
+        ea, eb = a["estimate"], b["estimate"]
+        for name in ("position", "velocity", "euler", "euler_rate", "rotation"):
+            np.testing.assert_allclose(getattr(eb, name), getattr(ea, name), rtol=0, atol=1e-12)
+        for name, series in a["logged"].items():
+            np.testing.assert_allclose(b["logged"][name], series, rtol=0, atol=1e-12, err_msg=name)
+        for name in ("b", "P", "A", "dth", "dbg"):
+            if name in a:
+                np.testing.assert_allclose(b[name], a[name], rtol=0, atol=1e-12, err_msg=name)

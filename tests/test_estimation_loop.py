@@ -53,16 +53,27 @@ def test_ekf_with_noise_tracks_within_its_band_and_logs_innovations():
     assert np.nanstd(innov) < 5 * noise
 
 
-def test_the_compiled_backend_hands_the_estimator_to_the_numpy_loop(capfd, monkeypatch):
+@pytest.mark.parametrize("kind", ["ekf", "complementary"])
+def test_the_compiled_backend_flies_the_compiled_filter_on_the_numpy_loop(capfd, monkeypatch,
+                                                                           kind):  # fmt: skip
+    """``controller.backend: numba``: the numpy loop with the filter's compiled twin, said in
+    one line; the run equals the numpy backend's (the numpy filter) to 1e-9 in every series."""
+    from ppfc_mj.estimation.compiled import CompiledFilter
     from ppfc_mj.sim import loop
 
     monkeypatch.setattr(loop, "_NOTICES", set())  # said once per process: maybe said already
-    sets = ("duration=0.05",)
-    fast = run(build_checked(_scenario("mocap_lab", *sets)))
-    assert "the numpy loop runs it" in capfd.readouterr().err
+    sets = ("duration=0.5", f"estimator.kind={kind}")
+    fast_spec = build_checked(_scenario("mocap_lab", *sets))
+    fast = run(fast_spec)
+    assert "the filter runs compiled" in capfd.readouterr().err
     ref = run(build_checked(_scenario("mocap_lab", *sets, "controller.backend=numpy")))
+    assert set(fast.series) == set(ref.series)
     for name in ref.series:
-        np.testing.assert_array_equal(fast.series[name], ref.series[name], err_msg=name)
+        np.testing.assert_allclose(fast.series[name], ref.series[name], rtol=0, atol=1e-9,
+                                   err_msg=name)  # fmt: skip
+    from ppfc_mj.sim.estimation import Estimation
+
+    assert isinstance(Estimation(fast_spec).filter, CompiledFilter)
 
 
 @pytest.mark.parametrize(

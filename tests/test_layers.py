@@ -74,8 +74,9 @@ MAX_COMPILED_LINES = 520  # the orchestration's compiled code: ppfc_mj/sim and p
 # funnel stays the numpy law's): the differences, the coupling product and the nearest drone of
 # every agent of every world, which in numpy cost more than the physics of a period at W = 1.)
 # Exempt from it: the law rooms, whose compiled parts are laws written beside their numpy twins
-# (ppfc_mj/control: the controllers' compiled steps; ppfc_mj/world: the effects' and the plant's).
-LAW_ROOMS = ("ppfc_mj.control", "ppfc_mj.world")
+# (ppfc_mj/control: the controllers' compiled steps; ppfc_mj/world: the effects' and the plant's;
+# ppfc_mj/estimation: the filters' compiled twin, held equal to the numpy filters by its tests).
+LAW_ROOMS = ("ppfc_mj.control", "ppfc_mj.world", "ppfc_mj.estimation")
 
 
 def _modules() -> dict[str, Path]:

@@ -69,7 +69,8 @@ def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) 
         choices=("ekf", "complementary"),
         default=None,
         help="each row also flies this estimator.kind and reports its cost against the same "
-        "loop without it (both on the numpy loop, the one that flies estimators)",
+        "loop without it (all on the numpy loop, the one that flies estimators): the compiled "
+        "filter and its numpy twin",
     )
     p.add_argument(
         "--world", action="store_true",

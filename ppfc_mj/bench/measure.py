@@ -53,21 +53,29 @@ def formation_scenario(n: int, route: str, steps: int, backend: str = "numba",
 
 def _estimator_cost(n: int, route: str, k: int, controller: str, world: bool, kind: str,
                     repeat: int, overrides: Sequence[str] = ()) -> dict:  # fmt: skip
-    """The closed loop with the estimator ``kind`` and without it, alternately on the numpy loop
-    (the one that flies estimators), the fastest of ``repeat`` each: us per step and ratio."""
-    with_it = formation_scenario(n, route, k, "numpy", controller, world,
+    """The closed loop with the estimator ``kind`` and without it on the numpy loop (the one that
+    flies estimators), alternately, the fastest of ``repeat`` each: us per step and ratio. The
+    estimator is its compiled twin (what ``controller.backend: numba`` flies) and, in the
+    ``estimator_numpy_*`` entries, the numpy filter (``controller.backend: numpy``); the
+    controller is the numpy loop's in all three."""
+    with_it = formation_scenario(n, route, k, "numba", controller, world,
                                  overrides=overrides, estimator=kind)  # fmt: skip
+    with_numpy = formation_scenario(n, route, k, "numpy", controller, world,
+                                    overrides=overrides, estimator=kind)  # fmt: skip
     without = formation_scenario(n, route, k, "numpy", controller, world, overrides=overrides)
-    a, b = [], []
+    a, b, c = [], [], []
     for _ in range(repeat):
         a.append(closed_step_us(with_it)[0])
         b.append(closed_step_us(without)[0])
-    fast_a, fast_b = min(a), min(b)
+        c.append(closed_step_us(with_numpy)[0])
+    fast_a, fast_b, fast_c = min(a), min(b), min(c)
     return {
         "estimator": kind,
         "estimator_us": round(fast_a, 2),
         "estimator_base_us": round(fast_b, 2),
         "estimator_ratio": round(fast_a / fast_b, 3),
+        "estimator_numpy_us": round(fast_c, 2),
+        "estimator_numpy_ratio": round(fast_c / fast_b, 3),
     }
 
 

@@ -50,8 +50,8 @@ def _targets(report: dict) -> dict:
     for route in ("actuators", "wrench"):
         r = rows.get((4, route))
         if r is not None and "estimator_ratio" in r:
-            what = (f"closed loop with estimator.kind {r['estimator']} / without it (numpy "
-                    f"loop), 4 drones, {route} route")  # fmt: skip
+            what = (f"closed loop with estimator.kind {r['estimator']} (compiled) / without it "
+                    f"(numpy loop), 4 drones, {route} route")  # fmt: skip
             out[f"estimator_ratio_n4_{route}"] = _target(
                 what, r["estimator_ratio"], TARGETS["estimator_ratio_n4"], "x"
             )
@@ -92,7 +92,8 @@ def _format_row(r: dict) -> str:
     est = ""
     if "estimator_ratio" in r:
         est = (f"  {r['estimator']}: {r['estimator_us']:.1f} us vs {r['estimator_base_us']:.1f} "
-               f"us without (numpy loop), {r['estimator_ratio']:.2f}x")  # fmt: skip
+               f"us without (numpy loop), {r['estimator_ratio']:.2f}x; its numpy twin "
+               f"{r['estimator_numpy_us']:.1f} us, {r['estimator_numpy_ratio']:.2f}x")  # fmt: skip
     return (
         f"{r['drones']:>4} {r['route']:<9} {r.get('engine', 'python'):<8} {r['bare_us']:>9.1f} "
         f"{r['closed_us']:>10.1f} "

@@ -38,7 +38,8 @@ from ppfc_mj.rotation import (
     rotation_to_euler,
 )
 
-__all__ = ["EstimatorSpec", "Estimate", "Ekf", "Complementary", "make_estimator", "ESTIMATES"]
+__all__ = ["EstimatorSpec", "Estimate", "Ekf", "Complementary", "make_estimator", "ESTIMATES",
+           "complementary_gains"]  # fmt: skip
 
 ESTIMATES: dict[str, int] = {
     "estimate_position": 3,  # m, world
@@ -226,10 +227,7 @@ class Complementary(_Filter):
 
     def __init__(self, spec: EstimatorSpec, p0: np.ndarray, v0: np.ndarray, q0: np.ndarray):
         super().__init__(spec, p0, v0, q0)
-        wp, wa = spec.position_bandwidth, spec.attitude_bandwidth
-        self.kp, self.kv = min(1.0, 2.0 * wp * spec.fix_period), wp * wp * spec.fix_period
-        self.ka = min(1.0, wa * spec.att_period)
-        self.ki = spec.bias_bandwidth * wa * spec.att_period
+        self.kp, self.kv, self.ka, self.ki = complementary_gains(spec)
 
     def step(self, c: int, rd: Any) -> Estimate:
         """The estimate at control step ``c`` from its readings ``rd``."""
@@ -247,6 +245,13 @@ class Complementary(_Filter):
         self._shift(p - self.p, dtheta)
         self.p = p
         return self._finish(c, w)
+
+
+def complementary_gains(spec: EstimatorSpec) -> tuple[float, float, float, float]:
+    """The complementary filter's ``kp, kv, ka, ki`` (:class:`Complementary`)."""
+    wp, wa = spec.position_bandwidth, spec.attitude_bandwidth
+    return (min(1.0, 2.0 * wp * spec.fix_period), wp * wp * spec.fix_period,
+            min(1.0, wa * spec.att_period), spec.bias_bandwidth * wa * spec.att_period)  # fmt: skip
 
 
 def make_estimator(spec: EstimatorSpec, p0: np.ndarray, v0: np.ndarray, q0: np.ndarray) -> Any:

@@ -1,7 +1,9 @@
 """The sensors and the estimator of an estimating run (``estimator.kind: ekf | complementary``)
 on the numpy loop: read state -> sensors (:class:`~ppfc_mj.world.imu.SensorSuite`, which knows
 the truth) -> estimator (:mod:`ppfc_mj.estimation`, which sees only the readings) -> the
-:class:`~ppfc_mj.control.base.Measurement` the controller gets."""
+:class:`~ppfc_mj.control.base.Measurement` the controller gets. On the compiled backend the
+filter is its compiled twin (:class:`~ppfc_mj.estimation.compiled.CompiledFilter`); the
+controller is the numpy loop's."""
 
 from __future__ import annotations
 
@@ -26,7 +28,12 @@ class Estimation:
         v0 = np.array([d.velocity for d in spec.initial], dtype=float)
         q0 = euler_zyx_to_quat_wxyz(np.array([d.attitude for d in spec.initial], dtype=float))
         self.suite = SensorSuite(spec.imu, spec.n_drones, spec.scenario.seed, v0)
-        self.filter = make_estimator(spec.estimator, p0, v0, q0)
+        if spec.scenario.controller.backend == "numba":  # the compiled twin of the filter
+            from ppfc_mj.estimation.compiled import CompiledFilter  # loads numba only here
+
+            self.filter = CompiledFilter(spec.estimator, p0, v0, q0)
+        else:
+            self.filter = make_estimator(spec.estimator, p0, v0, q0)
 
     @property
     def logged(self) -> dict[str, np.ndarray]:

@@ -265,12 +265,12 @@ def _notice(why: str) -> None:
 
 
 def _estimator_notice(kind: str) -> None:
-    """One line on stderr (once per process): the compiled backend has no estimator yet."""
+    """One line on stderr (once per process): the compiled kernel has no estimator yet."""
     why = f"estimator.kind {kind}"
     if why not in _NOTICES:
         _NOTICES.add(why)
-        print(f"ppfc-mj: the compiled backend has no estimator ({why}): the numpy loop runs it",
-              file=sys.stderr, flush=True)  # fmt: skip
+        print(f"ppfc-mj: the compiled kernel has no estimator ({why}): the numpy loop flies the "
+              "controller, the filter runs compiled", file=sys.stderr, flush=True)  # fmt: skip
 
 
 def _engine(spec: RunSpec, on_step: Callable | None) -> str:
