@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from llvmlite import ir
 from numba import carray, njit, types
+from numba.core import cgutils
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic, overload, register_jitable
 
@@ -56,6 +57,9 @@ __all__ = [
     "address_of",
     "void_pointer",
     "call_at",
+    "cycles",
+    "lap",
+    "cycle_rate",
 ]
 
 _JITTED: set[Any] = set()
@@ -247,6 +251,40 @@ def call_at(typingctx, function, a, b, c):
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+@intrinsic
+def cycles(typingctx):
+    """The CPU's cycle counter (``llvm.readcyclecounter``: ``rdtsc`` on x86, about 10 ns)."""
+    sig = types.int64()
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.IntType(64), [])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.readcyclecounter")
+        return builder.call(fn, [])
+
+    return sig, codegen
+
+
+@njit
+def lap(prof, part, t0):
+    """Where ``prof[0]`` is nonzero (profiling on), add the cycles since ``t0`` to
+    ``prof[1 + part]`` and return the counter; else 0 (nothing is read)."""
+    if prof[0] == 0.0:
+        return 0
+    t = cycles()
+    prof[1 + part] += t - t0
+    return t
+
+
+def cycle_rate(seconds: float = 0.05) -> float:
+    """Counter ticks per second, measured against ``time.perf_counter`` over ``seconds``."""
+    on = np.ones(2)
+    lap(on, 0, 0)
+    t0, c0 = time.perf_counter(), lap(on, 0, 0)
+    time.sleep(seconds)
+    t1, c1 = time.perf_counter(), lap(on, 0, 0)
+    return (c1 - c0) / (t1 - t0)
 
 
 def external(array: np.ndarray) -> list[int]:

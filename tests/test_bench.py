@@ -204,3 +204,53 @@ def test_the_estimator_row_and_its_target(monkeypatch, tmp_path, capsys):
         row["estimator_numpy_us"] / row["estimator_base_us"], rel=1e-2
     )
     assert "estimator.kind ekf (compiled) / without it (numpy loop), 4 drones" in out
+
+
+def test_profile_splits_a_real_step_into_its_parts(monkeypatch, tmp_path, capsys):
+    """``--profile``: a real profiled run on the callback engine; every kernel part and the PPF
+    step's own parts are counted, the parts add up to the profiled wall time per step (within
+    the chunks' Python), the controller's parts to at most its compute and commit."""
+    from ppfc_mj.bench.profile import format_profile
+    from ppfc_mj.control.ppfc.compiled import PARTS
+    from ppfc_mj.sim.kernel import PROFILE_PARTS
+
+    monkeypatch.chdir(tmp_path)
+    code = bench.main(["--profile", "--drones", "4", "--routes", "actuators", "--steps", "2000",
+                       "-o", "p.json"])  # fmt: skip
+    assert code == 0
+    row = json.loads((tmp_path / "p.json").read_text())["profile"][0]
+    parts, sub = row["parts_us"], row["controller_parts_us"]
+    assert list(parts) == list(PROFILE_PARTS) and list(sub) == list(PARTS)
+    assert all(v > 0 for k, v in parts.items() if k != "rotor state")  # actuators: no rotor state
+    assert all(v > 0 for v in sub.values())
+    total = sum(parts.values())
+    assert 0.7 * row["profiled_us"] < total <= 1.02 * row["profiled_us"], (total, row)
+    computed = sum(v for k, v in sub.items() if k.startswith("compute"))
+    committed = sum(v for k, v in sub.items() if k.startswith("commit"))
+    assert computed <= parts["controller compute"] * 1.001
+    assert committed <= parts["applied wrench and commit"] * 1.001
+    out = capsys.readouterr().out
+    assert format_profile(row) in out and "between kernel calls" in out
+
+
+def test_profiling_changes_no_result():
+    """A profiled run on the callback engine equals the unprofiled one bit for bit."""
+    import numpy as np
+
+    from ppfc_mj.api import build_checked
+    from ppfc_mj.sim.callback import World, installed
+    from ppfc_mj.sim.kernel import Field
+
+    scenario = measured.formation_scenario(4, "wrench", 400, "numba", engine="callback")
+    series = []
+    for on in (0.0, 1.0):
+        world = World(build_checked(scenario))
+        world.backend.buffers.fv(Field.PROFILE)[0] = on
+        world.backend.controller_buffers.fv(
+            type(world.parts.controller).compiled().profile
+        )[0] = on
+        with installed():
+            world.fly()
+        series.append(world.result(0.0).series)
+    for name in series[0]:
+        np.testing.assert_array_equal(series[1][name], series[0][name], err_msg=name)

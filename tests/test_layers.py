@@ -61,7 +61,7 @@ LAYERS: list[tuple[str, ...]] = [
 ]
 BASE = set(LAYERS[0])  # the base modules may use one another (no circles, checked below)
 MAX_LINES = 500
-MAX_COMPILED_LINES = 520  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
+MAX_COMPILED_LINES = 535  # the orchestration's compiled code: ppfc_mj/sim and ppfc_mj.jitkit
 # (350 until issue 17: the callback engine, ppfc_mj/sim/callback.py, adds about 85 lines of
 # compiled orchestration, no law: the control callback that finds a world through mjData, the
 # world step around the same kernel with the loop's breach and contact bookkeeping, and the
@@ -73,6 +73,9 @@ MAX_COMPILED_LINES = 520  # the orchestration's compiled code: ppfc_mj/sim and p
 # (490 until the batched observation: sim/vec.py's observe_many, 30 lines, no law (the
 # funnel stays the numpy law's): the differences, the coupling product and the nearest drone of
 # every agent of every world, which in numpy cost more than the physics of a period at W = 1.)
+# (520 until the profile: the kernel's laps between its parts, one line each, and jitkit's
+# cycle counter and lap, about 25 lines, less the 12 saved by writing the controller's call on
+# five lines instead of sixteen.)
 # Exempt from it: the law rooms, whose compiled parts are laws written beside their numpy twins
 # (ppfc_mj/control: the controllers' compiled steps; ppfc_mj/world: the effects' and the plant's;
 # ppfc_mj/estimation: the filters' compiled twin, held equal to the numpy filters by its tests).

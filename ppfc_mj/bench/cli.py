@@ -86,6 +86,13 @@ def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) 
         action="store_true",
         help="exit 1 when a measured target is missed (default: exit 0, a measurement)",
     )
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="instead: where a physics step of the compiled closed loop goes, per part of the "
+        "kernel and of the controller's step (callback engine, each --drones and --routes), in "
+        "us per step beside the unprofiled step and bare mj_step",
+    )
     from ppfc_mj.bench.sweep import add_sweep_arguments
 
     add_sweep_arguments(p)
@@ -99,6 +106,8 @@ def run_from_args(args: argparse.Namespace) -> int:
         from ppfc_mj.bench.sweep import run_from_args as sweep_benchmark
 
         return sweep_benchmark(args)
+    if args.profile:
+        return _profile(args)
     printed = []
 
     def show(row: dict) -> None:
@@ -137,6 +146,29 @@ def run_from_args(args: argparse.Namespace) -> int:
         f"exit 0: a measurement, not a gate ({len(missed)} target(s) missed; --check exits 1 "
         "on a missed target)"
     )
+    return EXIT_MEASURED
+
+
+def _profile(args: argparse.Namespace) -> int:
+    """``--profile``: one profiled run per drone count and route, its table, the JSON."""
+    from ppfc_mj.bench.profile import format_profile, profile_run
+    from ppfc_mj.provenance import machine
+
+    rows = []
+    for n in args.drones:
+        for route in args.routes:
+            steps = args.steps or DEFAULT_STEPS.get(n, 500)
+            if args.duration is not None:
+                steps = round(args.duration / 0.001)
+            row = profile_run(n, route, steps, args.controller, args.overrides)
+            rows.append(row)
+            if not args.quiet:
+                print(format_profile(row), flush=True)
+    if args.out is not None:
+        report = {"profile": rows, "machine": machine()}
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {args.out}")
     return EXIT_MEASURED
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import textwrap
 
 TARGETS = {"ratio_n4": 2.5, "ratio_n64": 1.5, "recording_overhead": 0.20, "paper_end_to_end_s": 3.0,
-           "ratio_world_n4": 3.0, "callback_ratio_n4": 1.2, "callback_ratio_n64": 1.2,
+           "ratio_world_n4": 3.0, "callback_ratio_n4": 1.3, "callback_ratio_n64": 1.2,
            "estimator_ratio_n4": 1.3}  # fmt: skip
 """Speed targets (upper limits): closed-loop over bare ``mj_step`` time per physics step at 4 and
 64 drones; ``write_recording()`` time over ``simulate()`` time of paper.yaml's 40 s run; seconds

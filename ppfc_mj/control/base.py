@@ -205,6 +205,10 @@ class CompiledController:
         safety: the layout's ``SAFE_PAR`` field, the first of the safety filter's
             (:data:`~ppfc_mj.control.safety.SAFETY_FIELDS`), whose series a filtered run logs;
             ``None``: the step has no filter.
+        parts, profile: the names of the step's own parts and the float field
+            ``[on, cycles of each part...]`` where its compute and commit count them with
+            :func:`~ppfc_mj.jitkit.lap` (``ppfc-mj bench --profile``; names starting with
+            ``compute`` or ``commit``); ``None``: not split.
     """
 
     pack: Callable[[Any], Any]
@@ -214,6 +218,8 @@ class CompiledController:
     breach: IntEnum
     coupled: IntEnum | None = None
     safety: IntEnum | None = None
+    parts: tuple[str, ...] = ()
+    profile: IntEnum | None = None
 
     def logged(self, filtered: bool) -> dict[str, IntEnum]:
         """Series name -> field of what a run logs: :attr:`telemetry`, and the filter's series

@@ -14,7 +14,16 @@ from mujoco import mj_step
 
 from ppfc_mj.control.base import logged_telemetry
 from ppfc_mj.jitkit import Layout, external
-from ppfc_mj.sim.kernel import BLOCK_START, N_FPAR, N_PAR, ROW, Field, IntField, kernel_for
+from ppfc_mj.sim.kernel import (
+    BLOCK_START,
+    N_FPAR,
+    N_PAR,
+    PROFILE_PARTS,
+    ROW,
+    Field,
+    IntField,
+    kernel_for,
+)
 from ppfc_mj.sim.neighbours import table_size, uses_grid
 from ppfc_mj.sim.parts import Inputs, LoopParts, composite_model
 from ppfc_mj.sim.result import PLANT_SERIES, WORLD_SERIES, series_shapes
@@ -98,6 +107,7 @@ class CompiledBackend:
                 Field.BODY_NEXT: (n, 6),
                 Field.NOMINAL: n4,
                 Field.DOWNWASH_PAR: (n if spec.downwash is not None else 0, 3),  # none: off
+                Field.PROFILE: (len(PROFILE_PARTS) + 2,),  # [on, parts..., last counter]
             }
         )
         ints = {

@@ -35,6 +35,7 @@ from ppfc_mj.control.laws.composite import composite_rows
 from ppfc_mj.control.mixer import body_wrench, ideal_thrusts, saturated_thrusts
 from ppfc_mj.jitkit import (
     CompiledStep,
+    cycles,
     ext_f64,
     ext_i32,
     fv1,
@@ -42,6 +43,7 @@ from ppfc_mj.jitkit import (
     fv3,
     iv1,
     iv2,
+    lap,
 )
 from ppfc_mj.reference import COLUMNS
 from ppfc_mj.reference.schedule import scheduled_slot
@@ -63,7 +65,8 @@ from ppfc_mj.world.rotors import (
 from ppfc_mj.world.sensors import corrupt
 from ppfc_mj.world.state import read_state
 
-__all__ = ["kernel_for", "Field", "IntField", "ROW", "BLOCK_START", "N_PAR", "N_FPAR"]
+__all__ = ["kernel_for", "Field", "IntField", "ROW", "BLOCK_START", "N_PAR", "N_FPAR",
+           "PROFILE_PARTS"]  # fmt: skip
 
 Field = IntEnum(  # float fields
     "Field",
@@ -73,7 +76,7 @@ Field = IntEnum(  # float fields
     "TORQUE_WORLD ROTOR_WRENCH CTRL_LO CTRL_HI LAG_TAU LAG_GAIN ROTOR_NEXT PAIR_MIN NEAR "
     "DRONE_MIN SCRATCH WIND DOWNWASH COMM_AGE COMM_RECEIVED COMM_SENT COMM_HELD COMM_WEIGHT "
     "COMM_ARRIVALS COMM_NO_ACCEL ROTOR_FACTOR ROTOR_STUCK FORCE_NEXT DOWNWASH_PAR WIND_IN AIR_DRAG "
-    "MEASURED BODY_NEXT NOMINAL COMPOSITE_P COMPOSITE_A MOTION",
+    "MEASURED BODY_NEXT NOMINAL COMPOSITE_P COMPOSITE_A MOTION PROFILE",
     start=0,
 )
 IntField = IntEnum(  # int fields
@@ -106,6 +109,15 @@ _LOG_ORDER = ("position", "quat_wxyz", "velocity", "euler", "desired_position", 
               "nearest_partner", "d_composite_position", "d_composite_attitude")  # fmt: skip
 assert tuple(PLANT_SERIES) == _LOG_ORDER, "_log_row writes the plant series in this order"
 assert tuple(WORLD_SERIES) == ("wind", "downwash", "comm_age"), "_log_row: the world series"
+PROFILE_PARTS = ("between kernel calls", "rotor state", "state read-out", "pair distances",
+                 "divergence check", "desired states and measurement", "controller compute",
+                 "breach flags and mixer", "applied wrench and commit", "truth effects",
+                 "logged row", "applied forces")  # fmt: skip
+"""The kernel's parts in ``Field.PROFILE`` (``[on, cycles of each part..., last counter]``;
+``ppfc-mj bench --profile``): "between kernel calls" is ``mj_step`` without the kernel, and
+on the loop engine also the loop's Python."""
+(_P_OUTSIDE, _P_ROTORS, _P_STATE, _P_DIST, _P_DIVERGED, _P_MEASURE, _P_COMPUTE, _P_MIX,
+ _P_COMMIT, _P_TRUTH, _P_LOG, _P_APPLY) = range(len(PROFILE_PARTS))  # fmt: skip
 # Rows of IntField.EXT: MuJoCo's arrays (the rotor arrays are the scene's on the wrench route).
 _QPOS, _QVEL, _CTRL, _ACT, _FORCE, _XFRC, _WARN = range(7)
 
@@ -381,38 +393,38 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
             act, rotor_force = ext_f64(ext, _ACT), ext_f64(ext, _FORCE)
             xfrc, warnings = ext_f64(ext, _XFRC).reshape((-1, 6)), ext_i32(ext, _WARN)
             n, t, wrench_route = qp[_N], k * par[_DT], qp[_WRENCH] != 0
+            prof = fv1(f, ix, Field.PROFILE)  # laps only where profiling is on (prof[0])
+            t0 = cycles() if prof[0] != 0.0 else 0
+            if t0 and prof[-1] > 0.0:  # since the last call's end
+                prof[1 + _P_OUTSIDE] += t0 - prof[-1]
             if k > 0 and wrench_route:  # the rotors' state after the mj_step of step k - 1
                 advance_rotors(fv2(f, ix, Field.ROTOR_NEXT, 4), fv2(f, ix, Field.FORCE_NEXT, 4),
                                iv2(ix, IntField.ACT_ADR, 4), act, rotor_force)  # fmt: skip
+            t0 = lap(prof, _P_ROTORS, t0)
             _read_state(qpos, qvel, f, ix)
+            t0 = lap(prof, _P_STATE, t0)
             row, log_now = qp[_ROW], k % qp[_EVERY_LOG] == 0
             t_seen = 0.0 if k == 0 else (k - 1) * par[_DT] + par[_DT]
             _distances(f, ix, t_seen)
+            t0 = lap(prof, _P_DIST, t0)
             if k > 0 and _diverged(f, ix, warnings):
                 return Code.DIVERGED
+            t0 = lap(prof, _P_DIVERGED, t0)
             code = 0
             if k % qp[_EVERY_CTRL] == 0 and k < qp[_STEPS]:
                 _desired_and_measured(f, ix, b, b // qp[_EVERY_CTRL], qp[_NOISY] != 0)
                 if iv1(ix, IntField.COMM_PAR)[0]:  # distributed coupling: the messages
                     _channel(f, ix, cf, ci, k // qp[_EVERY_CTRL], b // qp[_EVERY_CTRL],
                              coupled_field)  # fmt: skip
+                t0 = lap(prof, _P_MEASURE, t0)
                 rot = fv3(f, ix, Field.M_ROTATION, 3, 3)
-                compute(
-                    t,
-                    fv2(f, ix, Field.X_D, 3),
-                    fv2(f, ix, Field.V_D, 3),
-                    fv2(f, ix, Field.A_D, 3),
-                    fv2(f, ix, Field.YAW_D, 3),
-                    fv2(f, ix, Field.M_POSITION, 3),
-                    fv2(f, ix, Field.M_VELOCITY, 3),
-                    fv2(f, ix, Field.M_EULER, 3),
-                    fv2(f, ix, Field.M_EULER_RATE, 3),
-                    rot,
-                    fv2(f, ix, Field.COMM_RECEIVED, 9),
-                    fv2(f, ix, Field.WRENCH, 4),
-                    cf,
-                    ci,
-                )
+                compute(t, fv2(f, ix, Field.X_D, 3), fv2(f, ix, Field.V_D, 3),
+                        fv2(f, ix, Field.A_D, 3), fv2(f, ix, Field.YAW_D, 3),
+                        fv2(f, ix, Field.M_POSITION, 3), fv2(f, ix, Field.M_VELOCITY, 3),
+                        fv2(f, ix, Field.M_EULER, 3), fv2(f, ix, Field.M_EULER_RATE, 3), rot,
+                        fv2(f, ix, Field.COMM_RECEIVED, 9), fv2(f, ix, Field.WRENCH, 4), cf,
+                        ci)  # fmt: skip
+                t0 = lap(prof, _P_COMPUTE, t0)
                 breach, seen = iv2(ci, breach_field, 3), iv2(ix, IntField.IN_BREACH, 3)
                 new = iv2(ix, IntField.NEW_BREACH, 3)
                 for i in range(n):
@@ -422,20 +434,26 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
                             code |= Code.NEW_BREACH | (Code.STOP if qp[_STOP] else 0)
                 if not _mix_and_command(f, ix, ctrl):
                     return code | Code.BAD_THRUST
+                t0 = lap(prof, _P_MIX, t0)
                 _applied_wrench(f, ix, ctrl, act)
                 commit(fv2(f, ix, Field.APPLIED, 4), rot, cf, ci)
                 for i in range(n):
                     for c in range(3):
                         seen[i, c] |= breach[i, c]
+                t0 = lap(prof, _P_COMMIT, t0)
             _truth(f, ix, b, qp[_PER_DRONE], qp[_WIND], rotor_force)
+            t0 = lap(prof, _P_TRUTH, t0)
             if log_now:
                 _log_row(f, ix, cf, ci, b, log[row], rotor_force, ctrl, act)
                 qp[_ROW] = row + 1
+            t0 = lap(prof, _P_LOG, t0)
             if not wrench_route or k == qp[_STEPS] or code & Code.STOP:
                 truth_to_xfrc(iv1(ix, IntField.BODY_IDS), fv2(f, ix, Field.FORCE_WORLD, 3),
                               fv2(f, ix, Field.TORQUE_WORLD, 3), xfrc)  # fmt: skip
             else:
                 _rotors(f, ix, ctrl, act, xfrc)
+            if t0:
+                prof[-1] = lap(prof, _P_APPLY, t0)
             return code
 
         return closed_loop_step

@@ -52,10 +52,11 @@ from ppfc_mj.control.laws.position import (
     virtual_input,
 )
 from ppfc_mj.control.safety.compiled import filter_on, safe_change
-from ppfc_mj.jitkit import Layout, fv1, fv2, fv3, iv1, iv2
+from ppfc_mj.jitkit import Layout, cycles, fv1, fv2, fv3, iv1, iv2, lap
 from ppfc_mj.lawkit import compiled_part
 
-__all__ = ["Field", "IntField", "Param", "IntParam", "pack", "compute", "commit", "COMPILED"]
+__all__ = ["Field", "IntField", "Param", "IntParam", "pack", "compute", "commit", "COMPILED",
+           "PARTS"]  # fmt: skip
 
 
 class Param(IntEnum):
@@ -88,6 +89,16 @@ class Field(IntEnum):
     EULER_COMMAND, MIN_UZ, ATT_ACCEL, SEEN_EULER, SEEN_RATE = 47, 48, 49, 50, 51
     SAFE_PAR, SAFE_DRONES, SAFE_OBSTACLES, SAFE_ROWS, SAFE_LAM, SAFE_WORK = range(52, 58)
     FILTER_CORRECTION, FILTER_ACTIVE, BARRIER_MIN, FILTER_STATUS, FILTER_SOURCE = range(58, 63)
+    PROFILE = 63  # [on, cycles of each of PARTS] (ppfc-mj bench --profile)
+
+
+PARTS = ("compute: formation error (H X_tilde)", "compute: funnel, transform, demand",
+         "compute: coupling solve (H^-1)", "compute: networks' outputs",
+         "compute: observers' estimates", "compute: thrust, safety filter, attitude law",
+         "commit: observers", "commit: networks' weights")  # fmt: skip
+"""The step's parts in ``Field.PROFILE``, in order."""
+(_P_ERROR, _P_FUNNEL, _P_SOLVE, _P_NETWORKS, _P_OBSERVERS, _P_ATTITUDE, _P_COMMIT_OBS,
+ _P_COMMIT_NET) = range(len(PARTS))  # fmt: skip
 
 
 class IntField(IntEnum):
@@ -122,6 +133,7 @@ def pack(ctrl) -> Layout:
             Field.FILT_VALUE: (n, 2),
             Field.FILT_RATE: (n, 2),
             Field.FILT_ACCEL: (n, 2),
+            Field.PROFILE: (1 + len(PARTS),),
             **safety.shapes(Field),
         }
     )
@@ -180,7 +192,8 @@ def _position_law(t, x_d, v_d, pos, vel, received, cf, ci):
     ``E_ddot`` demand, then ``X_tilde_ddot = H^-1 E_ddot`` (the literal law's direct part is
     added by :func:`compute`); distributed, each drone's own from ``received``."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
-    n = qp[IntParam.N]
+    n, prof = qp[IntParam.N], fv1(cf, ci, Field.PROFILE)
+    t0 = cycles() if prof[0] != 0.0 else 0
     x_tilde, x_tilde_dot = fv2(cf, ci, Field.X_TILDE, 3), fv2(cf, ci, Field.X_TILDE_DOT, 3)
     err, err_dot = fv2(cf, ci, Field.FORMATION_ERROR, 3), fv2(cf, ci, Field.ERR_DOT, 3)
     for i in range(n):
@@ -195,6 +208,7 @@ def _position_law(t, x_d, v_d, pos, vel, received, cf, ci):
         h_val = fv1(cf, ci, Field.H_VAL)
         csr_matvec3(h_ptr, h_idx, h_val, x_tilde, err)
         csr_matvec3(h_ptr, h_idx, h_val, x_tilde_dot, err_dot)
+    t0 = lap(prof, _P_ERROR, t0)
     kp1, kp2 = fv2(cf, ci, Field.KP1, 3), fv2(cf, ci, Field.KP2, 3)
     rho0, rho_inf = fv2(cf, ci, Field.RHO0, 3), fv2(cf, ci, Field.RHO_INF, 3)
     decay = fv2(cf, ci, Field.DECAY, 3)
@@ -228,6 +242,7 @@ def _position_law(t, x_d, v_d, pos, vel, received, cf, ci):
                     s, eps_dot, r, mu, kp1[i, k], kp2[i, k], beta, width
                 )
                 direct[i, k] = 0.0
+    t0 = lap(prof, _P_FUNNEL, t0)
     coupled, y = fv2(cf, ci, Field.COUPLED, 3), fv2(cf, ci, Field.Y, 3)
     if distributed:  # each drone divides by h_ii and uses its neighbours' last values
         distributed_couple3(diag, e_ddot, received, coupled)
@@ -235,6 +250,7 @@ def _position_law(t, x_d, v_d, pos, vel, received, cf, ci):
         lu_solve3(iv1(ci, IntField.L_PTR), iv1(ci, IntField.L_IDX), fv1(cf, ci, Field.L_VAL),
                   iv1(ci, IntField.U_PTR), iv1(ci, IntField.U_IDX), fv1(cf, ci, Field.U_VAL),
                   diag, e_ddot, y, coupled)  # fmt: skip
+    lap(prof, _P_SOLVE, t0)
 
 
 @compiled_part
@@ -254,7 +270,8 @@ def _network_output(z, centres, width, scale, phi, weights, out):
 def _networks_and_observers(vel, rate, cf, ci):
     """Network outputs ``W^T Phi / L`` and observer estimates (both start on the first call)."""
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
-    n, nodes = qp[IntParam.N], qp[IntParam.J]
+    n, nodes, prof = qp[IntParam.N], qp[IntParam.J], fv1(cf, ci, Field.PROFILE)
+    t0 = cycles() if prof[0] != 0.0 else 0
     if qp[IntParam.NET_ON]:
         scale = par[Param.NET_SCALE]
         _network_output(vel, fv1(cf, ci, Field.CENTRES_POS), par[Param.NET_WIDTH_POS], scale,
@@ -263,6 +280,7 @@ def _networks_and_observers(vel, rate, cf, ci):
         _network_output(rate, fv1(cf, ci, Field.CENTRES_ATT), par[Param.NET_WIDTH_ATT], scale,
                         fv2(cf, ci, Field.PHI_ATT, nodes), fv3(cf, ci, Field.W_ATT, nodes, 3),
                         fv2(cf, ci, Field.NN_ATT, 3))  # fmt: skip
+    t0 = lap(prof, _P_NETWORKS, t0)
     xi_x, d_x = fv2(cf, ci, Field.XI_POS, 3), fv2(cf, ci, Field.DHAT_POS, 3)
     xi_a, d_a = fv2(cf, ci, Field.XI_ATT, 3), fv2(cf, ci, Field.DHAT_ATT, 3)
     if qp[IntParam.STARTED] == 0:  # xi(0) = q_dot(0)
@@ -274,6 +292,7 @@ def _networks_and_observers(vel, rate, cf, ci):
             for k in range(3):
                 d_x[i, k] = observer_estimate(gx[i, k], vel[i, k], xi_x[i, k])
                 d_a[i, k] = observer_estimate(ga[i, k], rate[i, k], xi_a[i, k])
+    lap(prof, _P_OBSERVERS, t0)
 
 
 @compiled_part
@@ -300,6 +319,8 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
     accel = fv2(cf, ci, Field.ATT_ACCEL, 3)
     seen_euler, seen_rate = fv2(cf, ci, Field.SEEN_EULER, 3), fv2(cf, ci, Field.SEEN_RATE, 3)
     safe = filter_on(cf, ci, Field.SAFE_PAR)
+    prof = fv1(cf, ci, Field.PROFILE)
+    t0 = cycles() if prof[0] != 0.0 else 0
     for i in range(n):
         m = mass[i]
         ux = virtual_input(a_d[i, 0], coupled[i, 0] + direct[i, 0], nn_x[i, 0], d_x[i, 0], 0.0, m)
@@ -346,6 +367,7 @@ def compute(t, x_d, v_d, a_d, yaw_d, pos, vel, euler, rate, rot, received, wrenc
         else:
             for k in range(3):  # attitude_torque: u_r = I a
                 wrench[i, 1 + k] = inertia[i, k] * accel[i, k]
+    lap(prof, _P_ATTITUDE, t0)
     qp[IntParam.STARTED] = 1
 
 
@@ -355,6 +377,8 @@ def commit(applied, rot, cf, ci):
     par, qp = fv1(cf, ci, Field.PAR), iv1(ci, IntField.PAR)
     n, nodes, dt = qp[IntParam.N], qp[IntParam.J], par[Param.DT]
     nn_x, nn_a = fv2(cf, ci, Field.NN_POS, 3), fv2(cf, ci, Field.NN_ATT, 3)
+    prof = fv1(cf, ci, Field.PROFILE)
+    t0 = cycles() if prof[0] != 0.0 else 0
     if qp[IntParam.OBS_ON]:
         mass, inertia = fv1(cf, ci, Field.MASS), fv2(cf, ci, Field.INERTIA, 3)
         xi_x, d_x = fv2(cf, ci, Field.XI_POS, 3), fv2(cf, ci, Field.DHAT_POS, 3)
@@ -378,6 +402,7 @@ def commit(applied, rot, cf, ci):
                 else:
                     a_a = torque_accel(applied[i, 1 + k], inertia[i, k], f2[i, k], nn_a[i, k])
                 xi_a[i, k] = observer_advance(xi_a[i, k], a_a, d_a[i, k], dt)
+    t0 = lap(prof, _P_COMMIT_OBS, t0)
     if qp[IntParam.NET_ON]:
         gamma, scale, leak = par[Param.NET_GAMMA], par[Param.NET_SCALE], par[Param.NET_LEAK]
         step = par[Param.NET_STEP]
@@ -390,6 +415,7 @@ def commit(applied, rot, cf, ci):
                     for k in range(3):
                         w[i, j, k] = rbf_weight_step(w[i, j, k], phi[i, j], signal[i, k], gamma,
                                                      scale, leak, step)  # fmt: skip
+    lap(prof, _P_COMMIT_NET, t0)
 
 
 COMPILED = CompiledController(
@@ -408,4 +434,6 @@ COMPILED = CompiledController(
     breach=IntField.BREACH,
     coupled=Field.COUPLED,
     safety=Field.SAFE_PAR,
+    parts=PARTS,
+    profile=Field.PROFILE,
 )

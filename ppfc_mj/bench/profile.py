@@ -1,0 +1,85 @@
+"""``ppfc-mj bench --profile``: where a physics step of the compiled closed loop goes.
+
+The kernel (:mod:`ppfc_mj.sim.kernel`) reads the CPU's cycle counter between its parts where
+profiling is switched on (``Field.PROFILE[0]``; :func:`ppfc_mj.jitkit.lap`), and a controller
+whose compiled step names its own parts (``CompiledController.parts``, the PPF law's) splits its
+compute and commit the same way. A profiled run is the benchmark's generated grid flown on the
+callback engine; every part is reported in microseconds per physics step, beside the run's wall
+time per step and bare ``mj_step`` of the same scene. The counter costs about 10 ns a read (13
+reads a step, more with the controller's parts): the profiled run is that much slower than an
+unprofiled one, which the table says.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+__all__ = ["profile_run", "format_profile"]
+
+
+def profile_run(n: int, route: str, steps: int, controller: str = "ppfc",
+                overrides: Sequence[str] = ()) -> dict:  # fmt: skip
+    """Fly the ``n``-drone grid for ``steps`` physics steps on the callback engine with the
+    profile on; us per physics step of every part, the wall time and bare ``mj_step``."""
+    from ppfc_mj.api import build_checked
+    from ppfc_mj.bench.measure import bare_step_us, closed_step_us, formation_scenario
+    from ppfc_mj.jitkit import cycle_rate
+    from ppfc_mj.sim.callback import World, installed
+    from ppfc_mj.sim.kernel import PROFILE_PARTS, Field
+
+    scenario = formation_scenario(n, route, steps, "numba", controller, engine="callback",
+                                  overrides=overrides)  # fmt: skip
+    spec = build_checked(scenario)
+    world = World(spec)
+    compiled = type(world.parts.controller).compiled()
+    prof = world.backend.buffers.fv(Field.PROFILE)
+    prof[0] = 1.0
+    sub = None
+    if compiled.profile is not None:
+        sub = world.backend.controller_buffers.fv(compiled.profile)
+        sub[0] = 1.0
+    t0 = time.perf_counter()
+    with installed():
+        world.fly()
+    wall = time.perf_counter() - t0
+    flown = spec.timing.n_steps  # physics steps (the kernel runs once more, after the last)
+    rate = cycle_rate()
+    us = 1e6 / rate / flown
+    parts = {name: float(prof[1 + k]) * us for k, name in enumerate(PROFILE_PARTS)}
+    controller_parts = {}
+    if sub is not None:
+        controller_parts = {name: float(sub[1 + k]) * us for k, name in enumerate(compiled.parts)}
+    plain = closed_step_us(scenario)[0]
+    return {
+        "drones": n,
+        "route": route,
+        "controller": controller,
+        "steps": flown,
+        "parts_us": parts,
+        "controller_parts_us": controller_parts,
+        "profiled_us": wall / flown * 1e6,
+        "closed_us": plain,
+        "bare_us": bare_step_us(scenario, steps),
+        "counter_hz": rate,
+    }
+
+
+def format_profile(row: dict) -> str:
+    """The profile of one run as a table (``ppfc-mj bench --profile``)."""
+    parts, sub = row["parts_us"], row["controller_parts_us"]
+    total = sum(parts.values())
+    lines = [f"profile: {row['controller']}, {row['drones']} drones, {row['route']} route, "
+             f"callback engine, {row['steps']} physics steps"]  # fmt: skip
+    lines.append(f"  {'part':<34} {'us/step':>8} {'share':>6}")
+    for name, value in parts.items():
+        lines.append(f"  {name:<34} {value:>8.3f} {100 * value / total:>5.1f}%")
+        if name in ("controller compute", "applied wrench and commit"):
+            for sub_name, sub_value in sub.items():
+                if sub_name.startswith("commit" if "commit" in name else "compute"):
+                    lines.append(f"    {sub_name:<32} {sub_value:>8.3f}")
+    lines.append(f"  {'sum of the parts':<34} {total:>8.3f}")
+    lines.append(f"  wall time per step: profiled {row['profiled_us']:.3f} us, unprofiled "
+                 f"{row['closed_us']:.3f} us; bare mj_step {row['bare_us']:.3f} us (a Python "
+                 "loop)")  # fmt: skip
+    return "\n".join(lines)
