@@ -246,9 +246,7 @@ def test_profiling_changes_no_result():
     for on in (0.0, 1.0):
         world = World(build_checked(scenario))
         world.backend.buffers.fv(Field.PROFILE)[0] = on
-        world.backend.controller_buffers.fv(
-            type(world.parts.controller).compiled().profile
-        )[0] = on
+        world.backend.controller_buffers.fv(type(world.parts.controller).compiled().profile)[0] = on
         with installed():
             world.fly()
         series.append(world.result(0.0).series)
