@@ -21,6 +21,7 @@ and named fields in two flat buffers.
 from __future__ import annotations
 
 import hashlib
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -164,9 +165,9 @@ class Layout:
             ):
                 raise ValueError(f"shapes needed for every member of {type(members[0]).__name__}")
         nf, ni = len(floats), len(ints)
-        f_off = np.cumsum([0] + [int(np.prod(floats[k])) for k in sorted(floats, key=int)])
+        f_off = np.cumsum([0] + [math.prod(floats[k]) for k in sorted(floats, key=int)])
         head = 1 + (nf + 1) + (ni + 1)
-        i_off = head + np.cumsum([0] + [int(np.prod(ints[k])) for k in sorted(ints, key=int)])
+        i_off = head + np.cumsum([0] + [math.prod(ints[k]) for k in sorted(ints, key=int)])
         self.f = np.zeros(int(f_off[-1]))
         self.ix = np.zeros(int(i_off[-1]), dtype=np.int64)
         self.ix[0] = nf + 2

@@ -39,6 +39,7 @@ class Registry(Generic[_T]):
         """Every entry, in registration order."""
         if self._load is not None:
             self._load()
+            self._load = None  # once: the modules are imported (a lookup per world is cheap)
         return dict(self._items)
 
     def __getitem__(self, name: str) -> type[_T]:

@@ -252,3 +252,20 @@ def test_profiling_changes_no_result():
         series.append(world.result(0.0).series)
     for name in series[0]:
         np.testing.assert_array_equal(series[1][name], series[0][name], err_msg=name)
+
+
+def test_the_batch_row_against_the_bare_limit(monkeypatch, tmp_path, capsys):
+    """``--batch 2``: a real run_batch of two short paper_safe worlds on two threads; the rate
+    is world-steps over wall time, its fraction of two cores' bare compiled ``mj_step``."""
+    monkeypatch.chdir(tmp_path)
+    args = ["--drones", "4", "--routes", "wrench", "--steps", "100", "--repeat", "1", "--quick",
+            "--batch", "2", "--duration", "0.2", "--workers", "2", "-o", "b.json"]  # fmt: skip
+    assert bench.main(args) == 0
+    b = json.loads((tmp_path / "b.json").read_text())["batch"][0]
+    assert b["worlds"] == 2 and b["threads"] == 2 and b["world_steps"] == 2 * 200
+    assert b["world_steps_per_s"] == pytest.approx(b["world_steps"] / b["wall_s"], rel=0.01)
+    limit = 2 * 1e6 / b["bare_compiled_us"]
+    assert b["bare_limit_world_steps_per_s"] == pytest.approx(limit, rel=0.01)
+    assert b["fraction_of_limit"] == pytest.approx(b["world_steps_per_s"] / limit, rel=0.01)
+    assert 0 < b["one_world"]["python_share"] < 1
+    assert "of the bare limit" in capsys.readouterr().out

@@ -87,6 +87,12 @@ def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) 
         help="exit 1 when a measured target is missed (default: exit 0, a measurement)",
     )
     p.add_argument(
+        "--batch", type=int, nargs="+", default=[], metavar="W",
+        help="also fly W worlds of scenarios/paper_safe.yaml at once (run_batch, --workers "
+        "threads, default 2; each the file's 40 s, or --duration) and report world-steps/s "
+        "against the cores' bare limit",
+    )  # fmt: skip
+    p.add_argument(
         "--profile",
         action="store_true",
         help="instead: where a physics step of the compiled closed loop goes, per part of the "
@@ -127,6 +133,13 @@ def run_from_args(args: argparse.Namespace) -> int:
         seed=args.seed, duration=args.duration, overrides=args.overrides,
         estimator=args.estimator,
     )  # fmt: skip
+    if args.batch:  # many worlds at once (ppfc_mj.bench.batch), then the targets again
+        from ppfc_mj.bench.batch import batch_row
+        from ppfc_mj.bench.report import _targets
+
+        sets = [*(["seed=" + str(args.seed)] if args.seed is not None else []), *args.overrides]
+        report["batch"] = [batch_row(w, args.workers or 2, args.duration, sets) for w in args.batch]
+        report["targets"] = _targets(report)
     if not args.quiet:
         print_report(report, rows=False)
     if args.out is not None:

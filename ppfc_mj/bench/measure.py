@@ -85,8 +85,10 @@ def controller_overrides(controller: str = "ppfc", backend: str = "numba") -> li
             "controller.on_breach=continue"]  # fmt: skip
 
 
-def bare_step_us(scenario, steps: int) -> float:
-    """``mj_step`` alone on the scenario's compiled scene, constant hover thrust, us per step."""
+def bare_step_us(scenario, steps: int, compiled: bool = False) -> float:
+    """``mj_step`` alone on the scenario's compiled scene, constant hover thrust, us per step:
+    from a Python loop, or (``compiled``) from compiled code without the GIL, as the callback
+    engine calls it (:func:`ppfc_mj.sim.callback.fly_bare`)."""
     import mujoco
     import numpy as np
 
@@ -102,6 +104,13 @@ def bare_step_us(scenario, steps: int) -> float:
         w = np.einsum("nk,nkj->nj", hover, scene.rotor_wrench)
         scene.data.xfrc_applied[scene.body_ids] = w
     m, d = scene.model, scene.data
+    if compiled:
+        from ppfc_mj.sim.callback import fly_bare
+
+        fly_bare(m, d, min(100, steps))
+        t0 = time.perf_counter()
+        fly_bare(m, d, steps)
+        return (time.perf_counter() - t0) / steps * 1e6
     for _ in range(min(100, steps)):
         mujoco.mj_step(m, d)
     t0 = time.perf_counter()

@@ -6,18 +6,21 @@ import textwrap
 
 TARGETS = {"ratio_n4": 2.5, "ratio_n64": 1.5, "recording_overhead": 0.20, "paper_end_to_end_s": 3.0,
            "ratio_world_n4": 3.0, "callback_ratio_n4": 1.3, "callback_ratio_n64": 1.2,
-           "estimator_ratio_n4": 1.3}  # fmt: skip
+           "estimator_ratio_n4": 1.3, "batch_fraction_w64": 0.9}  # fmt: skip
 """Speed targets (upper limits): closed-loop over bare ``mj_step`` time per physics step at 4 and
 64 drones; ``write_recording()`` time over ``simulate()`` time of paper.yaml's 40 s run; seconds
 for ``ppfc-mj run scenarios/paper.yaml`` in a fresh process; with ``--world`` (every world
 effect on), closed loop over bare ``mj_step`` at 4 drones; the callback engine
 (``controller.engine: callback``) over bare ``mj_step`` at 4 and 64 drones; with
-``--estimator``, the closed loop with the estimator over the same loop without it at 4 drones."""
+``--estimator``, the closed loop with the estimator over the same loop without it at 4 drones;
+with ``--batch 64``, a lower limit: 64 paper_safe worlds' world-steps/s over the cores' bare
+limit (threads x bare compiled ``mj_step``)."""
 
 
-def _target(what: str, value: float, target: float, unit: str) -> dict:
+def _target(what: str, value: float, target: float, unit: str, at_least: bool = False) -> dict:
     return {"measures": what, "value": value, "target": target, "unit": unit,
-            "met": value <= target}  # fmt: skip
+            "met": value >= target if at_least else value <= target,
+            **({"at_least": True} if at_least else {})}  # fmt: skip
 
 
 def _targets(report: dict) -> dict:
@@ -63,6 +66,13 @@ def _targets(report: dict) -> dict:
         )
         v = report["paper"]["recording_overhead"]
         out["recording_overhead_paper"] = _target(what, v, TARGETS["recording_overhead"], "%")
+    for b in report.get("batch", []):
+        if b["worlds"] == 64:
+            what = (f"run_batch of 64 paper_safe worlds on {b['threads']} threads / the bare limit "
+                    f"({b['threads']} x bare compiled mj_step)")  # fmt: skip
+            out["batch_fraction_w64"] = _target(what, b["fraction_of_limit"],
+                                                TARGETS["batch_fraction_w64"], "",
+                                                at_least=True)  # fmt: skip
     if "paper_end_to_end" in report:
         v = round(report["paper_end_to_end"]["wall_s"], 2)
         what = f"`ppfc-mj run scenarios/paper.yaml` ({name}) in a fresh process, wall time"
@@ -108,8 +118,10 @@ def _format_target(t: dict) -> str:
     elif t["unit"] == "x":
         value, limit = f"{t['value']:.2f}x", f"{t['target']:g}x"
     else:
-        value, limit = f"{t['value']:.2f} {t['unit']}", f"{t['target']:g} {t['unit']}"
-    return f"  {t['measures']}: {value} (target <= {limit}): {'met' if t['met'] else 'MISSED'}"
+        value, limit = f"{t['value']:.2f} {t['unit']}".rstrip(), f"{t['target']:g} {t['unit']}"
+    sign = ">=" if t.get("at_least") else "<="
+    return (f"  {t['measures']}: {value} (target {sign} {limit.rstrip()}): "
+            f"{'met' if t['met'] else 'MISSED'}")  # fmt: skip
 
 
 def print_report(report: dict, rows: bool = True) -> None:
@@ -128,6 +140,16 @@ def print_report(report: dict, rows: bool = True) -> None:
             f"{p['closed_us']:.1f} us ({p['ratio']:.2f}x), closed loop {p['closed_loop_s']:.2f} s"
             + ("" if rec is None else f", recording +{100 * rec:.1f} %")
         )
+    for b in report.get("batch", []):
+        one = b["one_world"]
+        print(f"run_batch: {b['worlds']} paper_safe worlds x {b['duration_s']:g} s on "
+              f"{b['threads']} threads: {b['world_steps_per_s']:,} world-steps/s = "
+              f"{100 * b['fraction_of_limit']:.0f} % of the bare limit "
+              f"{b['bare_limit_world_steps_per_s']:,} ({b['bare_compiled_us']:.2f} us a bare "
+              f"step); one world alone spends {100 * one['python_share']:.0f} % in Python "
+              f"(buffers {1e3 * one['build_s']:.1f} ms, input blocks {1e3 * one['refill_s']:.1f} "
+              f"ms, result {1e3 * one['result_s']:.1f} ms; flight "
+              f"{1e3 * one['fly_s']:.1f} ms)")  # fmt: skip
     if "paper_end_to_end" in report:
         e = report["paper_end_to_end"]
         verdict = _RUN_EXIT.get(e["exit_code"], "?")

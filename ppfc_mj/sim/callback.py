@@ -76,7 +76,7 @@ from ppfc_mj.sim.parts import LoopParts, make_parts
 from ppfc_mj.sim.result import RunResult, SafetyEvent, assemble, logged_rows
 from ppfc_mj.world.plant import DIVERGENCE_WARNINGS
 
-__all__ = ["calibrate", "unsupported", "installed", "World", "fly_one", "Offsets"]
+__all__ = ["calibrate", "unsupported", "installed", "World", "fly_one", "fly_bare", "Offsets"]
 
 R = IntEnum(  # the fields of a world's record (int64)
     "R", "STATUS K STOP CODE FN F NF IX NIX CF NCF CI NCI LOG ROWS COLS GEOMS NGEOM EVENTS VALUES "
@@ -113,6 +113,14 @@ def _fly(model, data, record, n):
         _mj_step(void_pointer(model), void_pointer(data))
         if r[R.STATUS] != RUNNING:
             return
+
+
+def fly_bare(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
+    """``n`` plain ``mj_step`` from compiled code (no world: the benchmarks' bare limit)."""
+    _ready()
+    record = np.zeros(_RLEN, np.int64)
+    record[R.STATUS] = RUNNING
+    _fly(model._address, data._address, record.ctypes.data, n)
 
 
 def _dispatcher(nnumericdata_at: int, numeric_at: int):
