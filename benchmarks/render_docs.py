@@ -487,6 +487,43 @@ def estimator_cost() -> str:
     return _table(head, rows) + "\n\n" + _source(["bench_estimator.json"], d)
 
 
+def profile() -> str:
+    """``ppfc-mj bench --profile --drones 4 64 --routes actuators``: a physics step of the
+    callback engine, part by part."""
+    d = _load("profile.json")
+    runs = [r for r in d["profile"] if r["route"] == "actuators"]
+    head = ["part", *[h for r in runs for h in (f"{r['drones']} drones, us/step", "share")]]
+    rows = []
+    for name in runs[0]["parts_us"]:
+        rows.append([name, *[c for r in runs for c in (
+            _fmt(r["parts_us"][name]),
+            f"{100 * r['parts_us'][name] / sum(r['parts_us'].values()):.1f} %")]])  # fmt: skip
+        kind = {"controller compute": "compute", "applied wrench and commit": "commit"}.get(name)
+        for sub in runs[0]["controller_parts_us"] if kind else ():
+            if sub.startswith(kind):
+                rows.append([f"&nbsp;&nbsp;{sub.split(': ', 1)[1]}",
+                             *[c for r in runs for c in (_fmt(r["controller_parts_us"][sub]),
+                                                         "")]])  # fmt: skip
+    rows.append(["**sum of the parts**", *[c for r in runs for c in (
+        _fmt(sum(r["parts_us"].values())), "")]])  # fmt: skip
+    rows.append(["wall time per step, unprofiled", *[c for r in runs for c in (
+        _fmt(r["closed_us"]), "")]])  # fmt: skip
+    rows.append(["bare `mj_step` (hover, Python loop)", *[c for r in runs for c in (
+        _fmt(r["bare_us"]), "")]])  # fmt: skip
+    return _table(head, rows) + "\n\n" + _source(["profile.json"], d)
+
+
+def batch_limit() -> str:
+    """``ppfc-mj bench --batch 1 16 64``: many worlds at once against the cores' bare limit."""
+    d = _load("batch_limit.json")
+    rows = [[b["worlds"], b["threads"], f"{b['world_steps_per_s']:,}",
+             f"{b['bare_limit_world_steps_per_s']:,}", f"{100 * b['fraction_of_limit']:.0f} %",
+             f"{100 * b['one_world']['python_share']:.1f} %"] for b in d["batch"]]  # fmt: skip
+    head = ["worlds", "threads", "world-steps/s", "bare limit", "of the limit (target 90 %)",
+            "one world's time in Python"]  # fmt: skip
+    return _table(head, rows) + "\n\n" + _source(["batch_limit.json"], d)
+
+
 def more_short() -> str:
     """The README's other figures, one row each: the long flight, the video, the batched
     worlds, the estimator's cost."""
@@ -595,6 +632,8 @@ TABLES: dict[str, Callable[[], str]] = {
     "env_vec": env_vec,
     "more_short": more_short,
     "estimator_cost": estimator_cost,
+    "profile": profile,
+    "batch_limit": batch_limit,
 }
 """Table name -> its renderer (each reads its result files under ``benchmarks/results/``)."""
 

@@ -234,7 +234,8 @@ def test_profile_splits_a_real_step_into_its_parts(monkeypatch, tmp_path, capsys
 
 
 def test_profiling_changes_no_result():
-    """A profiled run on the callback engine equals the unprofiled one bit for bit."""
+    """A profiled run on the callback engine (the profiled kernel, counting) equals the
+    unprofiled one (the plain kernel) bit for bit."""
     import numpy as np
 
     from ppfc_mj.api import build_checked
@@ -244,7 +245,7 @@ def test_profiling_changes_no_result():
     scenario = measured.formation_scenario(4, "wrench", 400, "numba", engine="callback")
     series = []
     for on in (0.0, 1.0):
-        world = World(build_checked(scenario))
+        world = World(build_checked(scenario), profiled=bool(on))
         world.backend.buffers.fv(Field.PROFILE)[0] = on
         world.backend.controller_buffers.fv(type(world.parts.controller).compiled().profile)[0] = on
         with installed():

@@ -31,7 +31,7 @@ def profile_run(n: int, route: str, steps: int, controller: str = "ppfc",
     scenario = formation_scenario(n, route, steps, "numba", controller, engine="callback",
                                   overrides=overrides)  # fmt: skip
     spec = build_checked(scenario)
-    world = World(spec)
+    world = World(spec, profiled=True)
     compiled = type(world.parts.controller).compiled()
     prof = world.backend.buffers.fv(Field.PROFILE)
     prof[0] = 1.0

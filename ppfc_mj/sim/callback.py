@@ -229,7 +229,7 @@ def _compile_cfunc(fn, signature, **global_names):
     return cfunc(signature, cache=True)(made)
 
 
-_STEPS: dict[int, object] = {}
+_STEPS: dict[tuple[int, str], object] = {}
 _DISPATCH: list = []
 
 
@@ -251,13 +251,13 @@ def unsupported(spec: RunSpec) -> str | None:
 def _step_for(kernel: CompiledStep):
     """The compiled world step of a kernel (one per controller kind and process)."""
     with _LOCK:
-        if kernel.version not in _STEPS:
+        if (kernel.version, kernel.name) not in _STEPS:
             off = calibrate()[0]
             sig = types.void(types.int64, types.int64, types.int64)
             fn = _world_step(kernel.version, off.ncon, off.contact, off.contact_size,
                              off.contact_geom)  # fmt: skip
-            _STEPS[kernel.version] = _compile_cfunc(fn, sig, _KERNEL=kernel.function)
-        return _STEPS[kernel.version]
+            _STEPS[kernel.version, kernel.name] = _compile_cfunc(fn, sig, _KERNEL=kernel.function)
+        return _STEPS[kernel.version, kernel.name]
 
 
 _LOCK = threading.Lock()
@@ -300,14 +300,16 @@ class World:
 
     :meth:`fly` steps it (inside :func:`installed`), :meth:`result` reads it out. ``parts``:
     the run's parts when the caller made them (:mod:`ppfc_mj.sim.vec`: a wrapped controller),
-    their scene not yet reset.
+    their scene not yet reset; ``profiled``: the kernel that counts its parts' cycles.
     """
 
-    def __init__(self, spec: RunSpec, parts: LoopParts | None = None) -> None:
+    def __init__(self, spec: RunSpec, parts: LoopParts | None = None, profiled: bool = False
+                 ) -> None:  # fmt: skip
         self.spec = spec
         self.parts = parts = make_parts(spec) if parts is None else parts
         parts.scene.reset()
-        self.backend = b = CompiledBackend(parts, np.random.default_rng(spec.scenario.seed))
+        self.backend = b = CompiledBackend(parts, np.random.default_rng(spec.scenario.seed),
+                                           profiled)  # fmt: skip
         n, data = spec.n_drones, parts.scene.data
         cap = 3 * n + max(64, 4 * n)  # every breach, and first contacts
         self.events, self.values = np.zeros((cap, 4), np.int64), np.zeros(cap)

@@ -39,9 +39,10 @@ class CompiledBackend:
 
     Args:
         parts: the run's parts (their scene reset); rng: the run's generator (sensor noise).
+        profiled: the kernel that counts its parts' cycles (``ppfc-mj bench --profile``).
     """
 
-    def __init__(self, parts: LoopParts, rng: np.random.Generator) -> None:
+    def __init__(self, parts: LoopParts, rng: np.random.Generator, profiled: bool = False) -> None:
         spec, scene, plant, mixer = parts.spec, parts.scene, parts.plant, parts.mixer
         if not (scene.contiguous and plant.ctrl_contiguous):
             raise ValueError("the fast path needs drones as the model's only joints and rotors")
@@ -219,7 +220,7 @@ class CompiledBackend:
         for k, array in enumerate(self._external):  # kept alive by self._external and the scene
             b.iv(IntField.EXT)[k] = external(array)
         self.args = (b.f, b.ix, cb.f, cb.ix, self.log)
-        self.kernel = kernel_for(compiled)
+        self.kernel = kernel_for(compiled, profiled)
         self.kernel.prepare(*self.args)  # compile or load before the clock starts
         self.function = self.kernel.function
         self.parts = parts

@@ -377,7 +377,7 @@ def _rotors(f, ix, ctrl, act, xfrc):
                      fv1(f, ix, Field.SCRATCH), xfrc)  # fmt: skip
 
 
-def _make(compute, commit, breach_field: int, coupled_field: int):
+def _make(compute, commit, breach_field: int, coupled_field: int, profiled: bool):
     def make(law_version: int):
         def closed_loop_step(k, f, ix, cf, ci, log):
             """Physics step ``k`` around ``mj_step``; :class:`Code` bits (``k < 0``: the law
@@ -393,30 +393,30 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
             act, rotor_force = ext_f64(ext, _ACT), ext_f64(ext, _FORCE)
             xfrc, warnings = ext_f64(ext, _XFRC).reshape((-1, 6)), ext_i32(ext, _WARN)
             n, t, wrench_route = qp[_N], k * par[_DT], qp[_WRENCH] != 0
-            prof = fv1(f, ix, Field.PROFILE)  # laps only where profiling is on (prof[0])
-            t0 = cycles() if prof[0] != 0.0 else 0
+            prof = fv1(f, ix, Field.PROFILE)  # laps only in the profiled kernel, if prof[0]
+            t0 = cycles() if profiled and prof[0] != 0.0 else 0
             if t0 and prof[-1] > 0.0:  # since the last call's end
                 prof[1 + _P_OUTSIDE] += t0 - prof[-1]
             if k > 0 and wrench_route:  # the rotors' state after the mj_step of step k - 1
                 advance_rotors(fv2(f, ix, Field.ROTOR_NEXT, 4), fv2(f, ix, Field.FORCE_NEXT, 4),
                                iv2(ix, IntField.ACT_ADR, 4), act, rotor_force)  # fmt: skip
-            t0 = lap(prof, _P_ROTORS, t0)
+            t0 = lap(prof, _P_ROTORS, t0) if profiled else 0
             _read_state(qpos, qvel, f, ix)
-            t0 = lap(prof, _P_STATE, t0)
+            t0 = lap(prof, _P_STATE, t0) if profiled else 0
             row, log_now = qp[_ROW], k % qp[_EVERY_LOG] == 0
             t_seen = 0.0 if k == 0 else (k - 1) * par[_DT] + par[_DT]
             _distances(f, ix, t_seen)
-            t0 = lap(prof, _P_DIST, t0)
+            t0 = lap(prof, _P_DIST, t0) if profiled else 0
             if k > 0 and _diverged(f, ix, warnings):
                 return Code.DIVERGED
-            t0 = lap(prof, _P_DIVERGED, t0)
+            t0 = lap(prof, _P_DIVERGED, t0) if profiled else 0
             code = 0
             if k % qp[_EVERY_CTRL] == 0 and k < qp[_STEPS]:
                 _desired_and_measured(f, ix, b, b // qp[_EVERY_CTRL], qp[_NOISY] != 0)
                 if iv1(ix, IntField.COMM_PAR)[0]:  # distributed coupling: the messages
                     _channel(f, ix, cf, ci, k // qp[_EVERY_CTRL], b // qp[_EVERY_CTRL],
                              coupled_field)  # fmt: skip
-                t0 = lap(prof, _P_MEASURE, t0)
+                t0 = lap(prof, _P_MEASURE, t0) if profiled else 0
                 rot = fv3(f, ix, Field.M_ROTATION, 3, 3)
                 compute(t, fv2(f, ix, Field.X_D, 3), fv2(f, ix, Field.V_D, 3),
                         fv2(f, ix, Field.A_D, 3), fv2(f, ix, Field.YAW_D, 3),
@@ -424,7 +424,7 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
                         fv2(f, ix, Field.M_EULER, 3), fv2(f, ix, Field.M_EULER_RATE, 3), rot,
                         fv2(f, ix, Field.COMM_RECEIVED, 9), fv2(f, ix, Field.WRENCH, 4), cf,
                         ci)  # fmt: skip
-                t0 = lap(prof, _P_COMPUTE, t0)
+                t0 = lap(prof, _P_COMPUTE, t0) if profiled else 0
                 breach, seen = iv2(ci, breach_field, 3), iv2(ix, IntField.IN_BREACH, 3)
                 new = iv2(ix, IntField.NEW_BREACH, 3)
                 for i in range(n):
@@ -434,25 +434,25 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
                             code |= Code.NEW_BREACH | (Code.STOP if qp[_STOP] else 0)
                 if not _mix_and_command(f, ix, ctrl):
                     return code | Code.BAD_THRUST
-                t0 = lap(prof, _P_MIX, t0)
+                t0 = lap(prof, _P_MIX, t0) if profiled else 0
                 _applied_wrench(f, ix, ctrl, act)
                 commit(fv2(f, ix, Field.APPLIED, 4), rot, cf, ci)
                 for i in range(n):
                     for c in range(3):
                         seen[i, c] |= breach[i, c]
-                t0 = lap(prof, _P_COMMIT, t0)
+                t0 = lap(prof, _P_COMMIT, t0) if profiled else 0
             _truth(f, ix, b, qp[_PER_DRONE], qp[_WIND], rotor_force)
-            t0 = lap(prof, _P_TRUTH, t0)
+            t0 = lap(prof, _P_TRUTH, t0) if profiled else 0
             if log_now:
                 _log_row(f, ix, cf, ci, b, log[row], rotor_force, ctrl, act)
                 qp[_ROW] = row + 1
-            t0 = lap(prof, _P_LOG, t0)
+            t0 = lap(prof, _P_LOG, t0) if profiled else 0
             if not wrench_route or k == qp[_STEPS] or code & Code.STOP:
                 truth_to_xfrc(iv1(ix, IntField.BODY_IDS), fv2(f, ix, Field.FORCE_WORLD, 3),
                               fv2(f, ix, Field.TORQUE_WORLD, 3), xfrc)  # fmt: skip
             else:
                 _rotors(f, ix, ctrl, act, xfrc)
-            if t0:
+            if profiled and t0:
                 prof[-1] = lap(prof, _P_APPLY, t0)
             return code
 
@@ -461,12 +461,14 @@ def _make(compute, commit, breach_field: int, coupled_field: int):
     return make
 
 
-_KERNELS: dict[tuple[str, str], CompiledStep] = {}
+_KERNELS: dict[tuple[str, str, bool], CompiledStep] = {}
 
 
-def kernel_for(compiled: CompiledController) -> CompiledStep:
-    """The closed-loop kernel for a controller's compiled step (made once per process)."""
-    key = (compiled.compute.__module__, compiled.compute.__qualname__)
+def kernel_for(compiled: CompiledController, profiled: bool = False) -> CompiledStep:
+    """The closed-loop kernel for a controller's compiled step (made once per process);
+    ``profiled``: the kernel with the laps of ``ppfc-mj bench --profile`` (without, they are
+    compiled out)."""
+    key = (compiled.compute.__module__, compiled.compute.__qualname__, profiled)
     if key not in _KERNELS:
         _KERNELS[key] = CompiledStep(
             _make(
@@ -474,8 +476,9 @@ def kernel_for(compiled: CompiledController) -> CompiledStep:
                 compiled.commit,
                 int(compiled.breach),
                 -1 if compiled.coupled is None else int(compiled.coupled),
+                profiled,
             ),  # fmt: skip
-            "closed-loop kernel",
+            "closed-loop kernel" + (" (profiled)" if profiled else ""),
             sys.modules[__name__],
             sys.modules[compiled.compute.__module__],
         )
