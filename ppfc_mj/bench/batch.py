@@ -6,7 +6,7 @@ the *bare limit*: ``threads`` cores each stepping bare ``mj_step`` of the same s
 compiled code (no Python in between, hover thrust), measured in the same run. The specs are
 built before the clock starts; what each world does in Python (its buffers, the input blocks
 between its chunks, its result) is inside the clock, and the row measures it apart on one world
-(``python_share``): the part of one world's wall time that holds the GIL.
+(``python_share``, the fastest of three): the part of one world's wall time that holds the GIL.
 """
 
 from __future__ import annotations
@@ -64,6 +64,7 @@ def batch_row(worlds: int, threads: int, duration: float | None = None,
     from ppfc_mj.sim.batch import run_batch
 
     specs = _specs(worlds, duration, overrides)
+    threads = min(threads, worlds)  # run_batch uses no more threads than worlds
     run_batch(specs[:1], threads=1, keep=False)  # the kernel and the callback, compiled or loaded
     t0 = time.perf_counter()
     run_batch(specs, threads=threads, keep=False)
@@ -83,5 +84,11 @@ def batch_row(worlds: int, threads: int, duration: float | None = None,
         "bare_compiled_us": round(bare, 3),
         "bare_limit_world_steps_per_s": round(limit),
         "fraction_of_limit": round(rate / limit, 3),
-        "one_world": {k: round(v, 4) for k, v in _python_share(specs[0]).items()},
+        "one_world": {
+            k: round(v, 4)
+            for k, v in min(
+                (_python_share(specs[0]) for _ in range(3)),
+                key=lambda r: r["build_s"] + r["fly_s"] + r["result_s"],
+            ).items()
+        },  # fmt: skip
     }
