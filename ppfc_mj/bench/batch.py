@@ -74,6 +74,8 @@ def batch_row(worlds: int, threads: int, duration: float | None = None,
     bare = min(bare_step_us(scene, 5000, compiled=True) for _ in range(3))
     rate = steps / wall
     limit = threads * 1e6 / bare
+    shares = [_python_share(specs[0]) for _ in range(3)]
+    one = min(shares, key=lambda r: r["build_s"] + r["fly_s"] + r["result_s"])
     return {
         "worlds": worlds,
         "threads": threads,
@@ -84,11 +86,5 @@ def batch_row(worlds: int, threads: int, duration: float | None = None,
         "bare_compiled_us": round(bare, 3),
         "bare_limit_world_steps_per_s": round(limit),
         "fraction_of_limit": round(rate / limit, 3),
-        "one_world": {
-            k: round(v, 4)
-            for k, v in min(
-                (_python_share(specs[0]) for _ in range(3)),
-                key=lambda r: r["build_s"] + r["fly_s"] + r["result_s"],
-            ).items()
-        },  # fmt: skip
+        "one_world": {k: round(v, 4) for k, v in one.items()},
     }

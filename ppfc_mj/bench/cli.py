@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -11,7 +12,7 @@ from ppfc_mj.arguments import add_flight, add_force, add_out, add_quiet, refuse_
 from ppfc_mj.bench.measure import DEFAULT_STEPS, run_benchmark
 from ppfc_mj.bench.report import _HEADER, _format_row, print_report
 
-EXIT_MEASURED, EXIT_MISSED = 0, 1
+EXIT_MEASURED, EXIT_MISSED, EXIT_BAD_INPUT = 0, 1, 2
 
 COMMAND = "bench"
 HELP = "measure the closed loop against bare mj_step (N = 4, 16, 64 drones)"
@@ -173,7 +174,11 @@ def _profile(args: argparse.Namespace) -> int:
             steps = args.steps or DEFAULT_STEPS.get(n, 500)
             if args.duration is not None:
                 steps = round(args.duration / 0.001)
-            row = profile_run(n, route, steps, args.controller, args.overrides)
+            try:
+                row = profile_run(n, route, steps, args.controller, args.overrides)
+            except ValueError as exc:  # a controller without a compiled step
+                print(f"ppfc-mj bench --profile: {exc}", file=sys.stderr)
+                return EXIT_BAD_INPUT
             rows.append(row)
             if not args.quiet:
                 print(format_profile(row), flush=True)
