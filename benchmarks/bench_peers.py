@@ -1,17 +1,20 @@
 """ppfc-mj beside its peers on one machine: 4 drones a world, 1 kHz physics, one world and many.
 
-For each world count W (``--worlds``, default 1, 16, 64, 256), each row running about
-``--duration`` seconds of wall time:
+For each world count W (``--worlds``, default 1, 16, 64, 256), each row running a few
+seconds (``--duration``):
 
 - ppfc-mj: ``ppfc_mj.sim.batch.run_batch`` of W copies of ``scenarios/paper_safe.yaml`` on
   ``--threads`` threads (default 2), the callback engine: the PPF controller with its observers
   and networks every physics step, MuJoCo rigid bodies with per-rotor actuators and contacts
   between the drones, 100 Hz logging and the safety bookkeeping. W = 1 is one world alone.
-  world-steps/s = W x physics steps / the wall time of ``run_batch`` (which includes each
-  world's own model and buffers, about 4 ms a world); building the specs is timed apart, and
-  so is the first call (the kernel's compile, or its load from numba's cache). Beside it, bare
-  ``mj_step`` of the same scene exported as MJCF and loaded again (hover thrust held
-  constant, one thread, as ``ppfc_mj.bench.measure.bare_step_us`` measures it).
+  A short probe of the same W sizes each world's flight so that flying takes about
+  ``--duration`` s. world-steps/s = W x physics steps / the threads' time flying (inside
+  ``World.fly``, summed over the worlds, divided by the threads); beside it the same over the
+  wall time of the whole ``run_batch``, which also builds each world's MuJoCo model and buffers
+  in its thread and reads its result out (``outside_flight_ms_per_world``). Building the specs
+  is timed apart, and so is the first call (the kernel's compile, or its load from numba's
+  cache). Beside it, bare ``mj_step`` of the same scene exported as MJCF and loaded again
+  (hover thrust held constant, one thread, as ``ppfc_mj.bench.measure.bare_step_us`` does).
 - Crazyflow (where it is installed): ``crazyflow.sim.Sim(n_worlds=W, n_drones=4, freq=1000,
   state_freq=100, control=Control.state, device="cpu")``; every cycle ``state_control`` with
   a (W, 4, 16) hover setpoint 1 m above each drone's start, then ``step(10)``; timed after a
@@ -72,7 +75,7 @@ KEY_PACKAGES = (
     "pybullet",
 )
 PYBULLET_REASON = (
-    "not installed: `pip install gym-pybullet-drones` finds no distribution on the package "
+    "not installed; `pip install gym-pybullet-drones` finds no distribution on the package "
     "registry this machine reaches (tried 2026-12-24, in the peers' virtual environment)"
 )
 
@@ -180,15 +183,18 @@ def _batch(worlds: int, duration_s: float, threads: int) -> dict[str, Any]:
     wall = time.perf_counter() - t1
     steps = flown[0][1]
     used = min(threads, worlds)
-    fly = sum(f[0] for f in flown) / used  # the threads' time inside fly(), per thread
+    fly = sum(f[0] for f in flown) / used  # the threads' time inside World.fly(), per thread
+    outside = max(0.0, wall - fly) * used / worlds  # a world's thread time outside fly()
     return {
         "worlds": worlds,
         "threads": used,
         "physics_steps": steps,
         "build_specs_s": round(build, 3),
-        "wall_s": round(wall, 3),
-        "world_steps_per_s": round(worlds * steps / wall, 1),
-        "flying_world_steps_per_s": round(worlds * steps / fly, 1),
+        "flying_s": round(fly, 3),
+        "run_batch_s": round(wall, 3),
+        "world_steps_per_s": round(worlds * steps / fly, 1),
+        "run_batch_world_steps_per_s": round(worlds * steps / wall, 1),
+        "outside_flight_ms_per_world": round(1e3 * outside, 2),
         "statuses": sorted({f[2] for f in flown}),
     }
 
@@ -206,14 +212,16 @@ def measure_ppfc(worlds: list[int], seconds: float, threads: int) -> dict[str, A
     bare = _bare_step_us(max(1000, int(seconds / 5 * 3e5)))
     rows = []
     for w in worlds:
-        probe = _batch(w, max(0.02, round(2e4 / w) / RATE_HZ), threads)
-        duration = max(0.05, round(seconds * probe["world_steps_per_s"] / w) / RATE_HZ)
+        probe = _batch(w, max(0.05, round(3e4 / w) / RATE_HZ), threads)
+        rate = probe["world_steps_per_s"]  # sizes the row: flying takes about ``seconds``
+        duration = max(0.05, round(seconds * rate / w) / RATE_HZ)
         row = _batch(w, duration, threads)
         rows.append(row)
         print(
             f"ppfc-mj    W = {w:4d}: {row['world_steps_per_s']:11.0f} world-steps/s "
-            f"({row['physics_steps']} steps, {row['wall_s']} s, specs built in "
-            f"{row['build_specs_s']} s)",
+            f"flying ({row['physics_steps']} steps a world, {row['flying_s']} s; run_batch "
+            f"{row['run_batch_world_steps_per_s']:.0f} in {row['run_batch_s']} s; specs built "
+            f"in {row['build_specs_s']} s)",
             flush=True,
         )
     print(f"bare mj_step: {bare['us_per_step']} us/step", flush=True)
