@@ -1,7 +1,7 @@
 """ppfc-mj beside its peers on one machine: 4 drones a world, 1 kHz physics, one world and many.
 
 For each world count W (``--worlds``, default 1, 16, 64, 256), each row running a few
-seconds (``--duration``):
+seconds (``--duration``), the fastest of ``--repeat`` (default 2) runs:
 
 - ppfc-mj: ``ppfc_mj.sim.batch.run_batch`` of W copies of ``scenarios/paper_safe.yaml`` on
   ``--threads`` threads (default 2), the callback engine: the PPF controller with its observers
@@ -199,9 +199,12 @@ def _batch(worlds: int, duration_s: float, threads: int) -> dict[str, Any]:
     }
 
 
-def measure_ppfc(worlds: list[int], seconds: float, threads: int) -> dict[str, Any]:
+def measure_ppfc(
+    worlds: list[int], seconds: float, threads: int, repeat: int = 1
+) -> dict[str, Any]:
     """ppfc-mj's rows: ``run_batch`` of W paper_safe worlds, each row about ``seconds`` long
-    (a short probe of the same W sizes it), and bare ``mj_step`` of the same scene."""
+    (a short probe of the same W sizes it), the fastest of ``repeat``; and bare ``mj_step`` of
+    the same scene."""
     if importlib.util.find_spec("ppfc_mj") is None:
         return {"not_measured": "ppfc-mj is not importable here"}
     import ppfc_mj
@@ -212,10 +215,12 @@ def measure_ppfc(worlds: list[int], seconds: float, threads: int) -> dict[str, A
     bare = _bare_step_us(max(1000, int(seconds / 5 * 3e5)))
     rows = []
     for w in worlds:
-        probe = _batch(w, max(0.05, round(3e4 / w) / RATE_HZ), threads)
+        probe = _batch(w, max(0.25, round(3e4 / w) / RATE_HZ), threads)
         rate = probe["world_steps_per_s"]  # sizes the row: flying takes about ``seconds``
         duration = max(0.05, round(seconds * rate / w) / RATE_HZ)
-        row = _batch(w, duration, threads)
+        tries = [_batch(w, duration, threads) for _ in range(repeat)]
+        row = max(tries, key=lambda r: r["world_steps_per_s"])
+        row["world_steps_per_s_each"] = [r["world_steps_per_s"] for r in tries]
         rows.append(row)
         print(
             f"ppfc-mj    W = {w:4d}: {row['world_steps_per_s']:11.0f} world-steps/s "
@@ -247,7 +252,7 @@ def measure_ppfc(worlds: list[int], seconds: float, threads: int) -> dict[str, A
 # Crazyflow ----------------------------------------------------------------------------------
 
 
-def _crazyflow_row(worlds: int, seconds: float) -> dict[str, Any]:
+def _crazyflow_row(worlds: int, seconds: float, repeat: int = 1) -> dict[str, Any]:
     import jax
     from crazyflow.control import Control
     from crazyflow.sim import Sim
@@ -271,15 +276,18 @@ def _crazyflow_row(worlds: int, seconds: float) -> dict[str, Any]:
     sim.step(10)
     jax.block_until_ready(sim.data)
     compile_s = time.perf_counter() - t1
-    cycles = 0
-    t2 = time.perf_counter()
-    while time.perf_counter() - t2 < seconds:
-        sim.state_control(cmd)
-        sim.step(10)
-        cycles += 1
-    jax.block_until_ready(sim.data)
-    wall = time.perf_counter() - t2
-    steps = 10 * cycles
+    tries = []  # (world-steps/s, steps, wall s) of each timed stretch
+    for _ in range(repeat):
+        cycles = 0
+        t2 = time.perf_counter()
+        while time.perf_counter() - t2 < seconds:
+            sim.state_control(cmd)
+            sim.step(10)
+            cycles += 1
+        jax.block_until_ready(sim.data)
+        wall = time.perf_counter() - t2
+        tries.append((worlds * 10 * cycles / wall, 10 * cycles, wall))
+    rate, steps, wall = max(tries)
     height = np.asarray(sim.data.states.pos)[..., 2] - cmd[..., 2]
     return {
         "worlds": worlds,
@@ -287,7 +295,8 @@ def _crazyflow_row(worlds: int, seconds: float) -> dict[str, Any]:
         "build_s": round(build, 3),
         "compile_s": round(compile_s, 3),
         "wall_s": round(wall, 3),
-        "world_steps_per_s": round(worlds * steps / wall, 1),
+        "world_steps_per_s": round(rate, 1),
+        "world_steps_per_s_each": [round(x[0], 1) for x in tries],
         "height_error_m_at_end": round(float(np.max(np.abs(height))), 4),
         "controller_hz": {
             "state": int(sim.data.controls.state.freq),
@@ -297,8 +306,9 @@ def _crazyflow_row(worlds: int, seconds: float) -> dict[str, Any]:
     }
 
 
-def measure_crazyflow(worlds: list[int], seconds: float) -> dict[str, Any]:
-    """Crazyflow's rows, or why there are none."""
+def measure_crazyflow(worlds: list[int], seconds: float, repeat: int = 1) -> dict[str, Any]:
+    """Crazyflow's rows (each the fastest of ``repeat`` stretches of ``seconds``, in one
+    ``Sim``), or why there are none."""
     version = _installed("crazyflow")
     if version is None or importlib.util.find_spec("crazyflow") is None:
         return {
@@ -312,7 +322,7 @@ def measure_crazyflow(worlds: list[int], seconds: float) -> dict[str, Any]:
 
     rows = []
     for w in worlds:
-        row = _crazyflow_row(w, seconds)
+        row = _crazyflow_row(w, seconds, repeat)
         rows.append(row)
         print(
             f"crazyflow  W = {w:4d}: {row['world_steps_per_s']:11.0f} world-steps/s "
@@ -365,6 +375,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--duration", type=float, default=3.0, help="wall seconds each measured row runs (about)"
     )
+    ap.add_argument("--repeat", type=int, default=2, help="each row the fastest of N runs")
     ap.add_argument("--threads", type=int, default=2, help="ppfc-mj's run_batch threads")
     ap.add_argument("--out", type=Path, default=OUT, help=f"the JSON (default {OUT})")
     args = ap.parse_args(argv)
@@ -372,14 +383,15 @@ def main(argv: list[str] | None = None) -> int:
         import crazyflow  # noqa: F401  (first: it sets SCIPY_ARRAY_API before scipy is imported)
     load0 = os.getloadavg()
     t0 = time.perf_counter()
-    ours = measure_ppfc(args.worlds, args.duration, args.threads)
-    crazyflow = measure_crazyflow(args.worlds, args.duration)
+    ours = measure_ppfc(args.worlds, args.duration, args.threads, args.repeat)
+    crazyflow = measure_crazyflow(args.worlds, args.duration, args.repeat)
     if "not_measured" in crazyflow:
         print(f"crazyflow: {crazyflow['not_measured']}", file=sys.stderr)
     report = {
         "what": f"{DRONES} drones a world, {RATE_HZ} Hz physics, worlds {args.worlds}; "
         "world-steps/s = worlds x physics steps / wall s",
         "duration_s": args.duration,
+        "repeat": args.repeat,
         "simulators": {
             "ppfc-mj": ours,
             "crazyflow": crazyflow,
