@@ -8,8 +8,10 @@ seconds (``--duration``), the fastest of ``--repeat`` (default 2) runs:
   and networks every physics step, MuJoCo rigid bodies with per-rotor actuators and contacts
   between the drones, 100 Hz logging and the safety bookkeeping. W = 1 is one world alone.
   A short probe of the same W sizes each world's flight so that flying takes about
-  ``--duration`` s. world-steps/s = W x physics steps / the threads' time flying (inside
-  ``World.fly``, summed over the worlds, divided by the threads); beside it the same over the
+  ``--duration`` s, but at least 2 s simulated a world (a flight has fixed costs of its own:
+  256 worlds of 0.25 s each flew at about half the rate of 2 s flights). world-steps/s = W x
+  physics steps / the threads' time flying (inside ``World.fly``, summed over the worlds,
+  divided by the threads); beside it the same over the
   wall time of the whole ``run_batch``, which also builds each world's MuJoCo model and buffers
   in its thread and reads its result out (``outside_flight_ms_per_world``). Building the specs
   is timed apart, and so is the first call (the kernel's compile, or its load from numba's
@@ -59,6 +61,7 @@ sys.path.insert(0, str(ROOT))  # run from a checkout without installing
 SCENE = ROOT / "scenarios" / "paper_safe.yaml"
 OUT = ROOT / "benchmarks" / "results" / "peers.json"
 RATE_HZ = 1000
+MIN_FLIGHT_S = 2.0  # each world flies at least this long: a flight has fixed costs of its own
 DRONES = 4
 KEY_PACKAGES = (
     "mujoco",
@@ -217,7 +220,7 @@ def measure_ppfc(
     for w in worlds:
         probe = _batch(w, max(0.25, round(3e4 / w) / RATE_HZ), threads)
         rate = probe["world_steps_per_s"]  # sizes the row: flying takes about ``seconds``
-        duration = max(0.05, round(seconds * rate / w) / RATE_HZ)
+        duration = max(MIN_FLIGHT_S, round(seconds * rate / w) / RATE_HZ)
         tries = [_batch(w, duration, threads) for _ in range(repeat)]
         row = max(tries, key=lambda r: r["world_steps_per_s"])
         row["world_steps_per_s_each"] = [r["world_steps_per_s"] for r in tries]
@@ -233,7 +236,7 @@ def measure_ppfc(
     return {
         "what": "run_batch of W copies of scenarios/paper_safe.yaml (callback engine)",
         "simulates": {
-            "dynamics": "MuJoCo rigid bodies (mj_step), float64",
+            "dynamics": "MuJoCo rigid bodies (`mj_step`), float64",
             "contacts_between_drones": True,
             "rotor_lag": False,
             "actuators": "one site actuator per rotor (rotor_route actuators)",
