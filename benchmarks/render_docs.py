@@ -524,6 +524,80 @@ def batch_limit() -> str:
     return _table(head, rows) + "\n\n" + _source(["batch_limit.json"], d)
 
 
+def _rate(x: float) -> str:
+    """World-steps per second as ``1.21 M`` or ``167 k``."""
+    return f"{x / 1e6:.2f} M" if x >= 1e6 else f"{x / 1e3:.0f} k"
+
+
+def _span(values: list[float], unit: str = "s") -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:.2g} {unit}" if f"{lo:.2g}" == f"{hi:.2g}" else f"{lo:.2g}-{hi:.2g} {unit}"
+
+
+def peers() -> str:
+    """``benchmarks/bench_peers.py``: world-steps per second of ppfc-mj and its peers, 4 drones
+    a world at 1 kHz, with what each simulates beside the rates."""
+    d = _load("peers.json")
+    sims, versions = d["simulators"], d.get("versions") or {}
+    ours = sims["ppfc-mj"]
+    worlds = [r["worlds"] for r in ours.get("rows", [])] or [
+        r["worlds"] for r in sims["crazyflow"].get("rows", [])
+    ]
+
+    def yes(flag: bool) -> str:
+        return "yes" if flag else "no"
+
+    def described(s: dict[str, Any]) -> list[str]:
+        return [s["dynamics"], yes(s["contacts_between_drones"]), yes(s["rotor_lag"]),
+                s["controller"]]  # fmt: skip
+
+    def rates(rows: list[dict[str, Any]], key: str = "world_steps_per_s") -> list[str]:
+        by = {r["worlds"]: r[key] for r in rows}
+        return [_rate(by[w]) if w in by else "-" for w in worlds]
+
+    def missing(name: str, s: dict[str, Any]) -> list[str]:
+        return [name, f"not measured: {s['not_measured']}", "", "", "", *("-" for _ in worlds)]
+
+    rows: list[list[Any]] = []
+    if "not_measured" in ours:
+        rows.append(missing("ppfc-mj", ours))
+    else:
+        threads = max(r["threads"] for r in ours["rows"])
+        rows.append([f"ppfc-mj `run_batch`, {threads} threads (one for W = 1): flying",
+                     *described(ours["simulates"]), *rates(ours["rows"])])  # fmt: skip
+        same = ["as above", *described(ours["simulates"])[1:3]]
+        rows.append(["ppfc-mj, the whole `run_batch` (each world's model built, its result "
+                     "read out)", *same, "as above",
+                     *rates(ours["rows"], "run_batch_world_steps_per_s")])  # fmt: skip
+        bare = ours["bare_mj_step"]
+        rows.append(["bare `mj_step` of the same scene, exported, one thread", *same,
+                     "none: hover thrust held", _rate(bare["world_steps_per_s"]),
+                     *("" for _ in worlds[1:])])  # fmt: skip
+    cf = sims["crazyflow"]
+    name = f"Crazyflow {versions.get('crazyflow') or ''}".strip() + ", JAX on CPU"
+    if "not_measured" in cf:
+        rows.append(missing("Crazyflow", cf))
+    else:
+        rows.append([name, *described(cf["simulates"]), *rates(cf["rows"])])
+    rows.append(missing("gym-pybullet-drones", sims["gym-pybullet-drones"]))
+    head = ["simulator", "dynamics", "contacts between drones", "rotor lag", "controller",
+            *(f"W = {w}" for w in worlds)]  # fmt: skip
+    notes = []
+    if "rows" in ours:
+        r = ours["rows"]
+        notes.append(f"ppfc-mj's specs built in {_span([x['build_specs_s'] for x in r])}, the "
+                     f"kernel's first call {ours['kernel_first_call_s']:.2g} s")  # fmt: skip
+    if "rows" in cf:
+        r = cf["rows"]
+        jax, mjx = versions.get("jax"), versions.get("mujoco-mjx")
+        notes.append(f"Crazyflow's `Sim` built in {_span([x['build_s'] for x in r])} and "
+                     f"compiled in {_span([x['compile_s'] for x in r])} for each W (jax {jax}, "
+                     f"mujoco-mjx {mjx})")  # fmt: skip
+    best = f", each the fastest of {d['repeat']} runs" if d.get("repeat", 1) > 1 else ""
+    note = f" World-steps/s{best}; set-up, not in them: " + "; ".join(notes) + "." if notes else ""
+    return _table(head, rows) + "\n\n" + _source(["peers.json"], d) + note
+
+
 def more_short() -> str:
     """The README's other figures, one row each: the long flight, the video, the batched
     worlds, the estimator's cost."""
@@ -634,6 +708,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "estimator_cost": estimator_cost,
     "profile": profile,
     "batch_limit": batch_limit,
+    "peers": peers,
 }
 """Table name -> its renderer (each reads its result files under ``benchmarks/results/``)."""
 
