@@ -46,6 +46,7 @@ import importlib.util
 import json
 import os
 import platform
+import subprocess
 import sys
 import tempfile
 import time
@@ -90,6 +91,28 @@ def _installed(name: str) -> str | None:
         return metadata.version(name)
     except metadata.PackageNotFoundError:
         return None
+
+
+def _commit(where: Path) -> str | None:
+    """The git commit of the checkout at ``where`` (``+dirty`` with changes), else None."""
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(where), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+        dirty = subprocess.run(
+            ["git", "-C", str(where), "status", "--porcelain", "--", "."],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 def conditions() -> dict[str, Any]:
@@ -246,6 +269,7 @@ def measure_ppfc(
             "funnel breaches, 100 Hz logging",
         },
         "code": str(Path(ppfc_mj.__file__).parent),
+        "commit": _commit(Path(ppfc_mj.__file__).parent),
         "kernel_first_call_s": round(first, 2),
         "bare_mj_step": bare,
         "rows": rows,
