@@ -108,7 +108,9 @@ class CompiledStep:
         self, make: Callable[[int], Callable[..., int]], name: str, *modules: ModuleType
     ) -> None:
         register_laws()
-        self.digest = law_digest(*modules, step=make(0))  # what the step reaches
+        reached = law_digest(*modules, step=make(0))  # what the step reaches, and its name:
+        self.digest = hashlib.sha256(f"{reached} {name}".encode()).hexdigest()  # two variants
+        # of one factory (a kernel and its profiled twin) are two versions, two cache keys
         self.version = int(self.digest[:15], 16)
         py_func = make(self.version)
         for cell in py_func.__closure__ or ():

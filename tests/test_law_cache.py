@@ -162,3 +162,22 @@ def test_a_kernels_digest_does_not_depend_on_what_else_was_imported():
         for pre in ("", others)
     }  # fmt: skip
     assert len(digests) == 1, digests
+
+
+def test_every_kernel_has_a_compiled_name_and_a_version_of_its_own():
+    """Numba names compiled code after the function's qualname and a per-process counter, so two
+    kernels cached by different processes under one name would share a symbol, and a process
+    loading both would run one body for both (numba issue #10486: seen here as a geometric run
+    on the callback engine diverging at its first step after an SMC run in the same process).
+    Each controller's kernel, and the profiled twin of one, has a qualname and a law version of
+    its own; so has the world step of the callback engine that calls it."""
+    from ppfc_mj.control.base import controller_class
+    from ppfc_mj.sim import callback
+    from ppfc_mj.sim.kernel import kernel_for
+
+    kernels = [kernel_for(controller_class(kind).compiled(), profiled)
+               for kind in ("ppfc", "pid", "smc", "geometric") for profiled in (False, True)]  # fmt: skip
+    names = {k.function.py_func.__qualname__ for k in kernels}
+    assert len(names) == len({k.version for k in kernels}) == len(kernels), names
+    steps = [callback._step_for(k) for k in kernels[:2]]  # a plain kernel and its profiled twin
+    assert steps[0] is not steps[1] and steps[0].address != steps[1].address

@@ -220,12 +220,14 @@ def _world_step(version: int, ncon_at: int, contact_at: int, size: int, geom_at:
     return world_step
 
 
-def _compile_cfunc(fn, signature, **global_names):
+def _compile_cfunc(fn, signature, tag: str = "", **global_names):
     """``cfunc(signature, cache=True)`` of ``fn`` with extra module globals (a dispatcher is no
-    closure variable: numba's cache key would differ in every process, see jitkit)."""
+    closure variable: numba's cache key would differ in every process, see jitkit), named
+    ``qualname__tag`` (one compiled name per kernel: see ``ppfc_mj.sim.kernel``)."""
     g = {**fn.__globals__, **global_names}
     made = pytypes.FunctionType(fn.__code__, g, fn.__name__, None, fn.__closure__)
-    made.__qualname__, made.__module__ = fn.__qualname__, fn.__module__
+    made.__qualname__ = f"{fn.__qualname__}__{tag}" if tag else fn.__qualname__
+    made.__module__ = fn.__module__
     return cfunc(signature, cache=True)(made)
 
 
@@ -256,7 +258,8 @@ def _step_for(kernel: CompiledStep):
             sig = types.void(types.int64, types.int64, types.int64)
             fn = _world_step(kernel.version, off.ncon, off.contact, off.contact_size,
                              off.contact_geom)  # fmt: skip
-            _STEPS[kernel.version, kernel.name] = _compile_cfunc(fn, sig, _KERNEL=kernel.function)
+            step = _compile_cfunc(fn, sig, str(kernel.version), _KERNEL=kernel.function)
+            _STEPS[kernel.version, kernel.name] = step
         return _STEPS[kernel.version, kernel.name]
 
 

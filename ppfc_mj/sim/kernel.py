@@ -378,6 +378,9 @@ def _rotors(f, ix, ctrl, act, xfrc):
 
 
 def _make(compute, commit, breach_field: int, coupled_field: int, profiled: bool):
+    tag = "".join(c if c.isalnum() else "_" for c in f"{compute.__module__}.{compute.__qualname__}")
+    tag += "__profiled" if profiled else ""
+
     def make(law_version: int):
         def closed_loop_step(k, f, ix, cf, ci, log):
             """Physics step ``k`` around ``mj_step``; :class:`Code` bits (``k < 0``: the law
@@ -456,6 +459,11 @@ def _make(compute, commit, breach_field: int, coupled_field: int, profiled: bool
                 prof[-1] = lap(prof, _P_APPLY, t0)
             return code
 
+        # A name of its own per controller and variant: numba names compiled code after the
+        # qualname and a per-process counter, so two kernels cached by different processes
+        # could otherwise carry one symbol, and a process loading both would run one body for
+        # both (numba issue #10486).
+        closed_loop_step.__qualname__ = f"closed_loop_step__{tag}"
         return closed_loop_step
 
     return make
