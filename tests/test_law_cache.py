@@ -175,8 +175,9 @@ def test_every_kernel_has_a_compiled_name_and_a_version_of_its_own():
     from ppfc_mj.sim import callback
     from ppfc_mj.sim.kernel import kernel_for
 
+    kinds = ("ppfc", "pid", "smc", "geometric")
     kernels = [kernel_for(controller_class(kind).compiled(), profiled)
-               for kind in ("ppfc", "pid", "smc", "geometric") for profiled in (False, True)]  # fmt: skip
+               for kind in kinds for profiled in (False, True)]  # fmt: skip
     names = {k.function.py_func.__qualname__ for k in kernels}
     assert len(names) == len({k.version for k in kernels}) == len(kernels), names
     steps = [callback._step_for(k) for k in kernels[:2]]  # a plain kernel and its profiled twin
