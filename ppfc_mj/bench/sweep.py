@@ -59,7 +59,8 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
         help="its first K samples, every controller (default 40)",
     )
     p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="pool processes and Ray CPUs (default: every core)")  # fmt: skip
+                   help="--sweep: pool processes and Ray CPUs (default: every core); --batch: "
+                   "threads (default 2)")  # fmt: skip
 
 
 def _limited(path: Path, samples: int, folder: Path) -> Path:
