@@ -45,6 +45,8 @@ def profile_run(n: int, route: str, steps: int, controller: str = "ppfc",
     wall = time.perf_counter() - t0
     flown = spec.timing.n_steps  # physics steps (the kernel runs once more, after the last)
     rate = cycle_rate()
+    if rate <= 0:  # llvm.readcyclecounter reads 0 where the CPU offers no counter to it
+        raise ValueError("this CPU offers no cycle counter to compiled code: nothing to profile")
     us = 1e6 / rate / flown
     parts = {name: float(prof[1 + k]) * us for k, name in enumerate(PROFILE_PARTS)}
     controller_parts = {}
