@@ -490,20 +490,21 @@ def estimator_cost() -> str:
 def profile() -> str:
     """``ppfc-mj bench --profile --drones 4 64 --routes actuators``: a physics step of the
     callback engine, part by part."""
+    sys.path.insert(0, str(ROOT))
+    from ppfc_mj.bench.profile import nested_parts
+
     d = _load("profile.json")
     runs = [r for r in d["profile"] if r["route"] == "actuators"]
     head = ["part", *[h for r in runs for h in (f"{r['drones']} drones, us/step", "share")]]
     rows = []
-    for name in runs[0]["parts_us"]:
-        rows.append([name, *[c for r in runs for c in (
-            _fmt(r["parts_us"][name]),
-            f"{100 * r['parts_us'][name] / sum(r['parts_us'].values()):.1f} %")]])  # fmt: skip
-        kind = {"controller compute": "compute", "applied wrench and commit": "commit"}.get(name)
-        for sub in runs[0]["controller_parts_us"] if kind else ():
-            if sub.startswith(kind):
-                rows.append([f"&nbsp;&nbsp;{sub.split(': ', 1)[1]}",
-                             *[c for r in runs for c in (_fmt(r["controller_parts_us"][sub]),
-                                                         "")]])  # fmt: skip
+    for name, sub in nested_parts(runs[0]):
+        if sub is None:
+            rows.append([name, *[c for r in runs for c in (
+                _fmt(r["parts_us"][name]),
+                f"{100 * r['parts_us'][name] / sum(r['parts_us'].values()):.1f} %")]])  # fmt: skip
+        else:
+            values = [c for r in runs for c in (_fmt(r["controller_parts_us"][sub]), "")]
+            rows.append([f"&nbsp;&nbsp;{sub.split(': ', 1)[1]}", *values])
     rows.append(["**sum of the parts**", *[c for r in runs for c in (
         _fmt(sum(r["parts_us"].values())), "")]])  # fmt: skip
     rows.append(["wall time per step, unprofiled", *[c for r in runs for c in (

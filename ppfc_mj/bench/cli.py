@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ppfc_mj.arguments import add_flight, add_force, add_out, add_quiet, refuse_existing
-from ppfc_mj.bench.measure import DEFAULT_STEPS, run_benchmark
+from ppfc_mj.bench.measure import DEFAULT_STEPS, flight_overrides, row_steps, run_benchmark
 from ppfc_mj.bench.report import _HEADER, _format_row, print_report
 
 EXIT_MEASURED, EXIT_MISSED, EXIT_BAD_INPUT = 0, 1, 2
@@ -138,7 +138,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         from ppfc_mj.bench.batch import batch_row
         from ppfc_mj.bench.report import _targets
 
-        sets = [*(["seed=" + str(args.seed)] if args.seed is not None else []), *args.overrides]
+        sets = flight_overrides(args.seed, args.overrides)
         report["batch"] = [batch_row(w, args.workers or 2, args.duration, sets) for w in args.batch]
         report["targets"] = _targets(report)
     if not args.quiet:
@@ -171,11 +171,10 @@ def _profile(args: argparse.Namespace) -> int:
     rows = []
     for n in args.drones:
         for route in args.routes:
-            steps = args.steps or DEFAULT_STEPS.get(n, 500)
-            if args.duration is not None:
-                steps = round(args.duration / 0.001)
+            steps = row_steps(n, args.steps, args.duration)
+            sets = flight_overrides(args.seed, args.overrides)
             try:
-                row = profile_run(n, route, steps, args.controller, args.overrides)
+                row = profile_run(n, route, steps, args.controller, sets)
             except ValueError as exc:  # a controller without a compiled step
                 print(f"ppfc-mj bench --profile: {exc}", file=sys.stderr)
                 return EXIT_BAD_INPUT

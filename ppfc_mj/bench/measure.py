@@ -206,6 +206,21 @@ def _kernel_compile_s(scenario_path: Path, overrides: Sequence[str] = ()) -> dic
     return out
 
 
+def row_steps(n: int, steps: int | None, duration: float | None) -> int:
+    """Physics steps of a row of ``n`` drones: ``steps``, else ``duration`` s at 1 kHz, else
+    :data:`DEFAULT_STEPS`."""
+    if steps:
+        return steps
+    if duration is not None:
+        return max(1, round(duration / 0.001))
+    return DEFAULT_STEPS.get(n, max(200, 100000 // max(n, 1)))
+
+
+def flight_overrides(seed: int | None, overrides: Sequence[str]) -> list[str]:
+    """``--seed`` and ``--set`` as the ``KEY=VALUE`` overrides of every run measured."""
+    return [*([f"seed={seed}"] if seed is not None else []), *overrides]
+
+
 def run_benchmark(
     drones: Sequence[int],
     routes: Sequence[str],
@@ -229,12 +244,10 @@ def run_benchmark(
     measures the closed loop with that ``estimator.kind`` against the loop without it."""
     from ppfc_mj.api import load_scenario
 
-    sets = [*(["seed=" + str(seed)] if seed is not None else []), *overrides]
+    sets = flight_overrides(seed, overrides)
     rows = []
     for n in drones:
-        k = steps or DEFAULT_STEPS.get(n, max(200, 100000 // max(n, 1)))
-        if duration is not None and steps is None:
-            k = max(1, round(duration / 0.001))
+        k = row_steps(n, steps, duration)
         for route in routes:
             s = formation_scenario(n, route, k, backend, controller, world, engine="loop",
                                    overrides=sets)  # fmt: skip

@@ -15,7 +15,22 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 
-__all__ = ["profile_run", "format_profile"]
+__all__ = ["profile_run", "format_profile", "nested_parts"]
+
+NESTED = {"controller compute": "compute", "applied wrench and commit": "commit"}
+"""The kernel parts the controller's own parts split, by the prefix of their names."""
+
+
+def nested_parts(row: dict) -> list[tuple[str, str | None]]:
+    """``(kernel part, None)`` for every part of a profile row, each followed by
+    ``(kernel part, controller part)`` for the controller's parts within it."""
+    out: list[tuple[str, str | None]] = []
+    for name in row["parts_us"]:
+        out.append((name, None))
+        prefix = NESTED.get(name)
+        out += [(name, sub) for sub in row["controller_parts_us"] if prefix and
+                sub.startswith(prefix)]  # fmt: skip
+    return out
 
 
 def profile_run(n: int, route: str, steps: int, controller: str = "ppfc",
@@ -74,12 +89,12 @@ def format_profile(row: dict) -> str:
     lines = [f"profile: {row['controller']}, {row['drones']} drones, {row['route']} route, "
              f"callback engine, {row['steps']} physics steps"]  # fmt: skip
     lines.append(f"  {'part':<34} {'us/step':>8} {'share':>6}")
-    for name, value in parts.items():
-        lines.append(f"  {name:<34} {value:>8.3f} {100 * value / total:>5.1f}%")
-        if name in ("controller compute", "applied wrench and commit"):
-            for sub_name, sub_value in sub.items():
-                if sub_name.startswith("commit" if "commit" in name else "compute"):
-                    lines.append(f"    {sub_name:<32} {sub_value:>8.3f}")
+    for name, sub_name in nested_parts(row):
+        if sub_name is None:
+            value = parts[name]
+            lines.append(f"  {name:<34} {value:>8.3f} {100 * value / total:>5.1f}%")
+        else:
+            lines.append(f"    {sub_name:<32} {sub[sub_name]:>8.3f}")
     lines.append(f"  {'sum of the parts':<34} {total:>8.3f}")
     lines.append(f"  wall time per step: profiled {row['profiled_us']:.3f} us, unprofiled "
                  f"{row['closed_us']:.3f} us; bare mj_step {row['bare_us']:.3f} us (a Python "
