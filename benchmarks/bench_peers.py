@@ -15,8 +15,8 @@ seconds (``--duration``), the fastest of ``--repeat`` (default 2) runs:
   wall time of the whole ``run_batch``, which also builds each world's MuJoCo model and buffers
   in its thread and reads its result out (``outside_flight_ms_per_world``). Building the specs
   is timed apart, and so is the first call (the kernel's compile, or its load from numba's
-  cache). Beside it, bare ``mj_step`` of the same scene exported as MJCF and loaded again
-  (hover thrust held constant, one thread, as ``ppfc_mj.bench.measure.bare_step_us`` does).
+  cache). Beside it, bare ``mj_step`` of the same scene (hover thrust held constant, one
+  thread: ``ppfc_mj.bench.measure.bare_step_us``).
 - Crazyflow (where it is installed): ``crazyflow.sim.Sim(n_worlds=W, n_drones=4, freq=1000,
   state_freq=100, control=Control.state, device="cpu")``; every cycle ``state_control`` with
   a (W, 4, 16) hover setpoint 1 m above each drone's start, then ``step(10)``; timed after a
@@ -48,7 +48,6 @@ import os
 import platform
 import subprocess
 import sys
-import tempfile
 import time
 from importlib import metadata
 from pathlib import Path
@@ -160,29 +159,18 @@ def _specs(worlds: int, duration_s: float) -> list:
 
 
 def _bare_step_us(steps: int, repeat: int = 5) -> dict[str, Any]:
-    """Bare ``mj_step`` of paper_safe's scene, exported as MJCF and loaded again: each rotor
-    at the hover thrust, one thread, the fastest of ``repeat`` runs of ``steps`` steps."""
-    import mujoco
-
+    """Bare ``mj_step`` of paper_safe's scene (``ppfc_mj.bench.measure.bare_step_us``: each
+    rotor at the hover thrust, one thread), the fastest of ``repeat`` runs of ``steps`` steps."""
+    from ppfc_mj.bench.measure import bare_step_us
+    from ppfc_mj.scenario import read_scenario
     from ppfc_mj.sim.parts import make_scene
 
-    scene = make_scene(_specs(1, 1.0)[0])
-    scene.reset()
-    with tempfile.TemporaryDirectory() as tmp:
-        model = mujoco.MjModel.from_xml_path(str(scene.export(Path(tmp) / "paper_safe.xml")))
-    data = mujoco.MjData(model)
-    hover = np.broadcast_to(scene.hover_thrust[:, None], (scene.n_drones, 4))
-    best = float("inf")
-    for _ in range(repeat):
-        mujoco.mj_resetData(model, data)
-        data.ctrl[:] = hover.ravel()
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-        best = min(best, time.perf_counter() - t0)
+    scenario = read_scenario(SCENE, ["duration=1.0"])
+    best = min(bare_step_us(scenario, steps) for _ in range(repeat))
+    model = make_scene(_specs(1, 1.0)[0]).model
     return {
-        "us_per_step": round(best / steps * 1e6, 3),
-        "world_steps_per_s": round(steps / best, 1),
+        "us_per_step": round(best, 3),
+        "world_steps_per_s": round(1e6 / best, 1),
         "steps": steps,
         "bodies": model.nbody,
         "geoms": model.ngeom,

@@ -571,7 +571,7 @@ def peers() -> str:
                      "read out)", *same, "as above",
                      *rates(ours["rows"], "run_batch_world_steps_per_s")])  # fmt: skip
         bare = ours["bare_mj_step"]
-        rows.append(["bare `mj_step` of the same scene, exported, one thread", *same,
+        rows.append(["bare `mj_step` of the same scene, one thread", *same,
                      "none: hover thrust held", _rate(bare["world_steps_per_s"]),
                      *("" for _ in worlds[1:])])  # fmt: skip
     cf = sims["crazyflow"]
