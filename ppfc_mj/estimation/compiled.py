@@ -24,7 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from ppfc_mj.estimation.filters import ESTIMATES, Estimate, EstimatorSpec, complementary_gains
+from ppfc_mj.estimation.filters import (
+    ESTIMATES,
+    Estimate,
+    EstimatorSpec,
+    complementary_gains,
+    history_rings,
+    initial_covariances,
+)
 from ppfc_mj.estimation.laws import (
     att_predict,
     att_update,
@@ -173,12 +180,8 @@ class CompiledFilter:
         self.kind = {"ekf": EKF, "complementary": COMPLEMENTARY}[spec.kind]
         self.x = np.zeros((n, 16))
         self.x[:, _P : _P + 3], self.x[:, _V : _V + 3], self.x[:, _Q : _Q + 4] = p0, v0, q0
-        self.P, self.A = np.zeros((6, n, 3)), np.zeros((3, n, 3))
-        if self.kind == EKF:
-            self.P[5], self.A[2] = spec.accel_bias_var, spec.gyro_bias_var
-        depth = max(spec.fix_delay, spec.att_delay) + 1
-        self._ph = np.repeat(self.x[None, :, _P : _P + 3], depth, axis=0)
-        self._qh = np.repeat(self.x[None, :, _Q : _Q + 4], depth, axis=0)
+        self.P, self.A = initial_covariances(spec, n)  # not read by the complementary step
+        self._ph, self._qh = history_rings(spec, self.p, self.q)
         self._prm = np.array([spec.dt, spec.gravity, spec.qa, spec.qb, spec.qg, spec.qgb,
                               spec.fix_var, spec.att_var, *complementary_gains(spec)])  # fmt: skip
         self._ipr = np.array([spec.fix_delay, spec.att_delay, int(spec.compensate)], np.int64)

@@ -39,7 +39,7 @@ from ppfc_mj.rotation import (
 )
 
 __all__ = ["EstimatorSpec", "Estimate", "Ekf", "Complementary", "make_estimator", "ESTIMATES",
-           "complementary_gains"]  # fmt: skip
+           "complementary_gains", "history_rings", "initial_covariances"]  # fmt: skip
 
 ESTIMATES: dict[str, int] = {
     "estimate_position": 3,  # m, world
@@ -117,9 +117,7 @@ class _Filter:
         self.p, self.v = np.array(p0, dtype=float), np.array(v0, dtype=float)
         self.b = np.zeros((n, 3))  # accelerometer bias, world frame
         self.q, self.bg = np.array(q0, dtype=float), np.zeros((n, 3))
-        depth = max(spec.fix_delay, spec.att_delay) + 1
-        self._ph = np.repeat(self.p[None], depth, axis=0)
-        self._qh = np.repeat(self.q[None], depth, axis=0)
+        self._ph, self._qh = history_rings(spec, self.p, self.q)
         self._g = np.array([0.0, 0.0, -spec.gravity])
         self.logged = {name: np.full((n, w), np.nan) for name, w in ESTIMATES.items()}
 
@@ -181,10 +179,7 @@ class Ekf(_Filter):
     def __init__(self, spec: EstimatorSpec, p0: np.ndarray, v0: np.ndarray, q0: np.ndarray):
         super().__init__(spec, p0, v0, q0)
         n = self.n
-        self.P = np.zeros((6, n, 3))  # [pp, pv, pb, vv, vb, bb]
-        self.P[5] = spec.accel_bias_var
-        self.A = np.zeros((3, n, 3))  # [tt, tb, bb]
-        self.A[2] = spec.gyro_bias_var
+        self.P, self.A = initial_covariances(spec, n)
 
     def _tilt(self, u: np.ndarray, tt: np.ndarray) -> np.ndarray:
         """``(n, 3)`` the variance (m/s^2)^2 the attitude error adds to ``u``, treated as
@@ -245,6 +240,22 @@ class Complementary(_Filter):
         self._shift(p - self.p, dtheta)
         self.p = p
         return self._finish(c, w)
+
+
+def history_rings(spec: EstimatorSpec, p: np.ndarray, q: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The rings of the last ``max(delays) + 1`` position and attitude estimates, each filled
+    with the start ``p`` ``(n, 3)``, ``q`` ``(n, 4)`` (module docstring: latency)."""
+    depth = max(spec.fix_delay, spec.att_delay) + 1
+    return np.repeat(p[None], depth, axis=0), np.repeat(q[None], depth, axis=0)
+
+
+def initial_covariances(spec: EstimatorSpec, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The EKF's ``P`` ``(6, n, 3)`` ``[pp, pv, pb, vv, vb, bb]`` and ``A`` ``(3, n, 3)``
+    ``[tt, tb, bb]`` at the start: the known state, unknown biases."""
+    P, A = np.zeros((6, n, 3)), np.zeros((3, n, 3))
+    P[5], A[2] = spec.accel_bias_var, spec.gyro_bias_var
+    return P, A
 
 
 def complementary_gains(spec: EstimatorSpec) -> tuple[float, float, float, float]:
