@@ -511,6 +511,49 @@ def profile() -> str:
         _fmt(r["closed_us"]), "")]])  # fmt: skip
     rows.append(["bare `mj_step` (hover, Python loop)", *[c for r in runs for c in (
         _fmt(r["bare_us"]), "")]])  # fmt: skip
+    rows.append(["bare `mj_step` from compiled code, hover", *[c for r in runs for c in (
+        _fmt(r["bare_compiled_us"]), "")]])  # fmt: skip
+    rows.append(["bare `mj_step` from compiled code, the flight's last state", *[
+        c for r in runs for c in (_fmt(r["bare_flight_us"]), "")]])  # fmt: skip
+    return _table(head, rows) + "\n\n" + _source(["profile.json"], d)
+
+
+def profile_floor() -> str:
+    """The profile's floor: the laws' elementary functions per step and their least cost, and
+    what the callback target leaves beyond ``mj_step``."""
+    d = _load("profile.json")
+    runs = [r for r in d["profile"] if r["route"] == "actuators"]
+    first = runs[0]["floor"]["functions"]
+    names = sorted({k for r in runs for k in r["floor"]["functions"]},
+                   key=lambda k: -first[k]["us"] if k in first else 0.0)  # fmt: skip
+    head = [""]
+    for r in runs:
+        head += [f"{r['drones']} drones: a step", "ns each", "us/step"]
+
+    def row(label: str, cells) -> list[Any]:
+        return [label, *[c for r in runs for c in cells(r)]]
+
+    def function(name: str):
+        def cells(r: dict[str, Any]) -> tuple[str, str, str]:
+            f = r["floor"]["functions"].get(name)
+            return (_fmt(f["per_step"]), _fmt(f["ns"], 2), _fmt(f["us"])) if f else ("", "", "")
+
+        return cells
+
+    def kernel(r: dict[str, Any]) -> float:
+        return sum(v for k, v in r["parts_us"].items() if k != "between kernel calls")
+
+    rows = [row(f"`{name}`", function(name)) for name in names]
+    rows += [
+        row("**elementary functions' floor**", lambda r: (
+            _fmt(r["floor"]["evaluations"]), "", f"**{_fmt(r['floor']['floor_us'])}**")),
+        row("the flight's `mj_step` beyond hover's", lambda r: (
+            "", "", _fmt(r["bare_flight_us"] - r["bare_compiled_us"]))),
+        row("the kernel, measured (every part but between kernel calls)", lambda r: (
+            "", "", _fmt(kernel(r)))),
+        row("what the target leaves beyond bare `mj_step`", lambda r: (
+            f"{r['target']:g}x", "", f"**{_fmt((r['target'] - 1) * r['bare_us'])}**")),
+    ]  # fmt: skip
     return _table(head, rows) + "\n\n" + _source(["profile.json"], d)
 
 
@@ -708,6 +751,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "more_short": more_short,
     "estimator_cost": estimator_cost,
     "profile": profile,
+    "profile_floor": profile_floor,
     "batch_limit": batch_limit,
     "peers": peers,
 }

@@ -231,6 +231,38 @@ def test_profile_splits_a_real_step_into_its_parts(monkeypatch, tmp_path, capsys
     assert committed <= parts["applied wrench and commit"] * 1.001
     out = capsys.readouterr().out
     assert format_profile(row) in out and "between kernel calls" in out
+    floor = row["floor"]  # the laws' elementary functions, and what the target leaves
+    assert floor["functions"]["exp"]["per_step"] > 0 and floor["floor_us"] > 0
+    assert floor["floor_us"] == pytest.approx(sum(f["us"] for f in floor["functions"].values()))
+    assert row["target"] == bench.TARGETS["callback_ratio_n4"]
+    assert row["bare_compiled_us"] > 0 and row["bare_flight_us"] > 0
+    assert "the target 1.3x bare leaves" in out and "evaluations a step" in out
+
+
+def test_the_floor_counts_every_evaluation_of_a_law_and_restores_numpy():
+    """The networks' Gaussians are ``2 J n`` exponentials a step (two networks of ``J`` nodes on
+    each of ``n`` drones; once the drones move, no two of them coincide): switching the networks
+    off removes exactly those. At rest (step 0) the Gaussians of centres ``c`` and ``-c`` are
+    equal, and both networks' (span / width 2 each) the same five values: five a drone. The counts
+    are per step; numpy's functions are numpy's again afterwards."""
+    import numpy as np
+
+    from ppfc_mj.bench.floor import elementary_counts, elementary_ns
+
+    exp = np.exp
+    n, nodes = 4, 9
+
+    def exps(steps, start, *sets):
+        scenario = measured.formation_scenario(n, "actuators", 400, "numba", overrides=sets)
+        return elementary_counts(scenario, steps, start)["exp"]
+
+    on, off = exps(150, 50), exps(150, 50, "controller.network.enabled=false")
+    assert on - off == 2 * nodes * n
+    assert exps(250, 50) == on
+    assert exps(1, 0) - exps(1, 0, "controller.network.enabled=false") == 5 * n
+    assert np.exp is exp
+    ns = elementary_ns(["exp", "arctan2"], size=256, repeats=4, rounds=2)
+    assert all(0 < v < 1e3 for v in ns.values())
 
 
 def test_profiling_changes_no_result():

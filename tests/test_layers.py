@@ -80,6 +80,10 @@ MAX_COMPILED_LINES = 535  # the orchestration's compiled code: ppfc_mj/sim and p
 # (ppfc_mj/control: the controllers' compiled steps; ppfc_mj/world: the effects' and the plant's;
 # ppfc_mj/estimation: the filters' compiled twin, held equal to the numpy filters by its tests).
 LAW_ROOMS = ("ppfc_mj.control", "ppfc_mj.world", "ppfc_mj.estimation")
+PROBES = ("ppfc_mj.bench.floor",)
+# Also exempt, and the one numba user outside the step: the benchmark's probe that times each
+# elementary function the laws call in a compiled loop (ppfc-mj bench --profile's floor): a
+# measurement, never part of a step.
 
 
 def _modules() -> dict[str, Path]:
@@ -241,7 +245,7 @@ def test_compiled_step_code_outside_the_laws_is_small() -> None:
     outside = {
         m: _compiled_lines(p)
         for m, p in MODULES.items()
-        if not any(m == room or m.startswith(room + ".") for room in LAW_ROOMS)
+        if not any(m == room or m.startswith(room + ".") for room in LAW_ROOMS) and m not in PROBES
     }
     outside = {m: n for m, n in outside.items() if n}
     total = sum(outside.values())
@@ -251,7 +255,8 @@ def test_compiled_step_code_outside_the_laws_is_small() -> None:
 
 def test_the_sim_layer_alone_chooses_backends() -> None:
     """numba reaches the numpy path nowhere: only jitkit, the kernel, the callback engine (its C
-    callbacks), the batched worlds' loops (sim/vec) and controllers' compiled steps import it."""
+    callbacks), the batched worlds' loops (sim/vec) and controllers' compiled steps import it,
+    and the benchmark's probes (:data:`PROBES`), which time compiled loops."""
     users = set()
     for m, p in MODULES.items():
         tree = ast.parse(p.read_text(encoding="utf-8"))
@@ -266,4 +271,5 @@ def test_the_sim_layer_alone_chooses_backends() -> None:
         "ppfc_mj.sim.kernel",
         "ppfc_mj.sim.callback",
         "ppfc_mj.sim.vec",
+        *PROBES,
     }, users

@@ -98,7 +98,9 @@ def add_arguments(p: argparse.ArgumentParser, default_json: Path | None = None) 
         action="store_true",
         help="instead: where a physics step of the compiled closed loop goes, per part of the "
         "kernel and of the controller's step (callback engine, each --drones and --routes), in "
-        "us per step beside the unprofiled step and bare mj_step",
+        "us per step beside the unprofiled step and bare mj_step (in hover and from the flight's "
+        "last state), and the floor of the laws' elementary functions against what the "
+        "callback target leaves",
     )
     from ppfc_mj.bench.sweep import add_sweep_arguments
 

@@ -8,6 +8,12 @@ callback engine; every part is reported in microseconds per physics step, beside
 time per step and bare ``mj_step`` of the same scene. The counter costs about 10 ns a read (13
 reads a step, more with the controller's parts): the profiled run is that much slower than an
 unprofiled one, which the table says.
+
+Beside the parts, what bounds them from below: bare ``mj_step`` called from compiled code, in
+hover and from the flight's own last state (short bursts from the same state, alternately),
+and the floor of the laws' elementary functions (:mod:`ppfc_mj.bench.floor`). With the
+callback target (``TARGETS``) they say how much of a step the target leaves to the kernel and
+whether the laws' scalar calls alone fit in it.
 """
 
 from __future__ import annotations
@@ -15,7 +21,17 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 
-__all__ = ["profile_run", "format_profile", "nested_parts"]
+from ppfc_mj.bench.floor import floor_row
+from ppfc_mj.bench.report import TARGETS
+
+__all__ = ["profile_run", "format_profile", "nested_parts", "budget_lines"]
+
+BURST = 250
+"""Physics steps per bare burst: long enough to time, short enough that a flight's last state
+with its commands held is still that flight."""
+FLOOR_STEPS, FLOOR_SKIP = 1000, 100
+"""Physics steps over which the elementary functions are counted, after the first ones (the
+drones start at rest, where more of the laws' arguments coincide)."""
 
 NESTED = {"controller compute": "compute", "applied wrench and commit": "commit"}
 """The kernel parts the controller's own parts split, by the prefix of their names."""
@@ -67,7 +83,10 @@ def profile_run(n: int, route: str, steps: int, controller: str = "ppfc",
     controller_parts = {}
     if sub is not None:
         controller_parts = {name: float(sub[1 + k]) * us for k, name in enumerate(compiled.parts)}
+    bare_hover, bare_flight = _bare_hover_and_flight(scenario, world.parts.scene, steps)
     plain = closed_step_us(scenario)[0]
+    skip = min(FLOOR_SKIP, steps // 2)
+    floor = floor_row(scenario, min(steps, skip + FLOOR_STEPS), skip)
     return {
         "drones": n,
         "route": route,
@@ -78,8 +97,55 @@ def profile_run(n: int, route: str, steps: int, controller: str = "ppfc",
         "profiled_us": wall / flown * 1e6,
         "closed_us": plain,
         "bare_us": bare_step_us(scenario, steps),
+        "bare_compiled_us": bare_hover,
+        "bare_flight_us": bare_flight,
+        "floor": floor,
+        "target": TARGETS.get(f"callback_ratio_n{n}"),
         "counter_hz": rate,
     }
+
+
+def _bare_hover_and_flight(scenario, scene, steps: int, repeat: int = 5) -> tuple[float, float]:
+    """Bare ``mj_step`` from compiled code, us per step, the fastest of ``repeat`` bursts of at
+    most :data:`BURST` steps each: in hover (``bare_step_us(compiled=True)``) and from the
+    flown ``scene``'s last state with its last commands held, both bursts alternately, each
+    flight burst from the same state."""
+    import mujoco
+
+    from ppfc_mj.bench.measure import bare_step_us
+    from ppfc_mj.sim.callback import fly_bare
+
+    burst = min(steps, BURST)
+    m, d = scene.model, scene.data
+    start = mujoco.MjData(m)
+    mujoco.mj_copyData(start, m, d)
+    hover, flight = [], []
+    for _ in range(repeat):
+        hover.append(bare_step_us(scenario, burst, compiled=True))
+        mujoco.mj_copyData(d, m, start)
+        t0 = time.perf_counter()
+        fly_bare(m, d, burst)
+        flight.append((time.perf_counter() - t0) / burst * 1e6)
+    return min(hover), min(flight)
+
+
+def budget_lines(row: dict) -> list[str]:
+    """What the callback target leaves beyond ``mj_step`` and what the laws' scalar calls take
+    of it (the profile's last lines; empty without a target)."""
+    floor, target = row.get("floor"), row.get("target")
+    if not floor or target is None:
+        return []
+    budget = (target - 1.0) * row["bare_us"]
+    excess = row["bare_flight_us"] - row["bare_compiled_us"]
+    calls = ", ".join(f"{k} {v['per_step']:.0f}" for k, v in sorted(
+        floor["functions"].items(), key=lambda kv: -kv[1]["us"]))  # fmt: skip
+    return [
+        f"  the target {target:g}x bare leaves {budget:.3f} us a step beyond mj_step",
+        f"  elementary functions: {floor['evaluations']:.0f} evaluations a step ({calls}), at "
+        f"least {floor['floor_us']:.3f} us as scalar calls",
+        f"  mj_step from compiled code: {row['bare_compiled_us']:.3f} us in hover, "
+        f"{row['bare_flight_us']:.3f} us from the flight's last state ({excess:+.3f} us)",
+    ]
 
 
 def format_profile(row: dict) -> str:
@@ -99,4 +165,4 @@ def format_profile(row: dict) -> str:
     lines.append(f"  wall time per step: profiled {row['profiled_us']:.3f} us, unprofiled "
                  f"{row['closed_us']:.3f} us; bare mj_step {row['bare_us']:.3f} us (a Python "
                  "loop)")  # fmt: skip
-    return "\n".join(lines)
+    return "\n".join(lines + budget_lines(row))
