@@ -243,8 +243,9 @@ def test_the_floor_counts_every_evaluation_of_a_law_and_restores_numpy():
     """The networks' Gaussians are ``2 J n`` exponentials a step (two networks of ``J`` nodes on
     each of ``n`` drones; once the drones move, no two of them coincide): switching the networks
     off removes exactly those. At rest (step 0) the Gaussians of centres ``c`` and ``-c`` are
-    equal, and both networks' (span / width 2 each) the same five values: five a drone. The counts
-    are per step; numpy's functions are numpy's again afterwards."""
+    equal, and both networks' (span / width 2 each) the same five values: five a drone. A sine
+    and a cosine of one angle count once, as ``sincos``. The counts are per step; numpy's
+    functions are numpy's again afterwards."""
     import numpy as np
 
     from ppfc_mj.bench.floor import elementary_counts, elementary_ns
@@ -260,6 +261,9 @@ def test_the_floor_counts_every_evaluation_of_a_law_and_restores_numpy():
     assert on - off == 2 * nodes * n
     assert exps(250, 50) == on
     assert exps(1, 0) - exps(1, 0, "controller.network.enabled=false") == 5 * n
+    scenario = measured.formation_scenario(n, "actuators", 400, "numba")
+    trig = elementary_counts(scenario, 150, 50)  # the Euler angles' sines go with their cosines
+    assert trig["sincos"] >= 2 * n and trig.get("sin", 0) < trig["sincos"]
     assert np.exp is exp
     ns = elementary_ns(["exp", "arctan2"], size=256, repeats=4, rounds=2)
     assert all(0 < v < 1e3 for v in ns.values())

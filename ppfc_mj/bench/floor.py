@@ -9,10 +9,11 @@ reference does. Two measurements bound what that costs:
   laws on whole arrays) by wrapping the numpy functions while, and only while, a step runs.
   Within a step, a function of an argument it has already been given that step for the same
   drone counts once (compiled code may share such calls: a law's sine of an angle another law
-  has taken); the funnel's exponential counts once for all drones, as the compiled step shares
-  it between drones with equal funnels. Rows of an array whose first axis is the drones are the
-  drones'; other values are shared. The input blocks
-  that both backends fill in numpy between steps are not counted.
+  has taken), and a sine and a cosine of the same argument count once, as one ``sincos`` call;
+  the funnel's exponential counts once for all drones, as the compiled step shares it between
+  drones with equal funnels. Rows of an array whose first axis is the drones are the drones';
+  other values are shared. The input blocks that both backends fill in numpy between steps are
+  not counted.
 - :func:`elementary_ns`: what one evaluation of each costs in compiled code, in a loop of
   independent calls on arguments of the size the laws see (throughput, not latency: the least
   a call can cost).
@@ -41,6 +42,7 @@ FUNCTIONS: dict[str, tuple[float, float]] = {
     "arctanh": (-0.9, 0.9),
     "sin": (-1.0, 1.0),
     "cos": (-1.0, 1.0),
+    "sincos": (-1.0, 1.0),
     "tan": (-1.0, 1.0),
     "arctan": (-2.0, 2.0),
     "arctan2": (-1.0, 1.0),
@@ -49,9 +51,12 @@ FUNCTIONS: dict[str, tuple[float, float]] = {
     "sqrt": (0.0, 10.0),
     "hypot": (-1.0, 1.0),
 }
-"""The functions counted, each with the range its timing arguments are drawn from."""
+"""The functions counted, each with the range its timing arguments are drawn from. ``sincos``
+is a sine and a cosine of the same argument, which compiled code takes in one call (glibc's
+``sincos``): counted once, priced as one."""
 
 _BINARY = {"arctan2", "hypot"}
+_WRAPPED = [name for name in FUNCTIONS if name != "sincos"]
 SHARED = {"funnel_value"}
 """Laws whose values the compiled step shares between drones (the funnel, between drones with
 equal funnels): their evaluations are counted once for all drones, not once per drone."""
@@ -59,9 +64,10 @@ equal funnels): their evaluations are counted once for all drones, not once per 
 
 def elementary_counts(scenario, steps: int, start: int = 0) -> dict[str, float]:
     """Distinct evaluations of each of :data:`FUNCTIONS` per physics step of ``scenario`` (any
-    backend: it is flown on the numpy one) over its steps ``start .. steps - 1``: within a step, the
-    same function of the same argument counts once (compiled code may share such calls);
-    functions never called are left out."""
+    backend: it is flown on the numpy one) over its steps ``start .. steps - 1``: within a step,
+    the same function of the same argument on the same drone counts once (compiled code may
+    share such calls; :data:`SHARED` laws' values are shared between drones), and a sine and a
+    cosine of it once as ``sincos``; functions never called are left out."""
     from ppfc_mj.runspec import build
     from ppfc_mj.sim.loop import ClosedLoop
     from ppfc_mj.sim.numpy_step import NumpyStep
@@ -73,9 +79,9 @@ def elementary_counts(scenario, steps: int, start: int = 0) -> dict[str, float]:
     parts.scene.reset()
     stepper = NumpyStep(parts, np.random.default_rng(spec.scenario.seed))
     counts: Counter[str] = Counter()
-    seen: dict[str, set] = {name: set() for name in FUNCTIONS}
+    seen: dict[str, set] = {name: set() for name in _WRAPPED}
     inside = [False]
-    originals = {name: getattr(np, name) for name in FUNCTIONS}
+    originals = {name: getattr(np, name) for name in _WRAPPED}
     n = spec.n_drones
 
     def counted(name, fn):
@@ -101,8 +107,10 @@ def elementary_counts(scenario, steps: int, start: int = 0) -> dict[str, float]:
             return plain_step(k)
         finally:
             inside[0] = False
+            both = len(seen["sin"] & seen["cos"])
+            counts["sincos"] += both
             for name, values in seen.items():
-                counts[name] += len(values)
+                counts[name] += len(values) - (both if name in ("sin", "cos") else 0)
                 values.clear()
 
     stepper.step = step
@@ -121,6 +129,15 @@ def elementary_counts(scenario, steps: int, start: int = 0) -> dict[str, float]:
 def _timer(name: str):
     from numba import njit
 
+    if name == "sincos":
+
+        @njit(cache=False)
+        def run_pair(x, y, out, repeats):
+            for _ in range(repeats):
+                for i in range(x.size):
+                    out[i] = np.sin(x[i]) + np.cos(x[i])
+
+        return run_pair
     fn = getattr(np, name)
     if name in _BINARY:
 
