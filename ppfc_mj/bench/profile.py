@@ -130,22 +130,25 @@ def _bare_hover_and_flight(scenario, scene, steps: int, repeat: int = 5) -> tupl
 
 
 def budget_lines(row: dict) -> list[str]:
-    """What the callback target leaves beyond ``mj_step`` and what the laws' scalar calls take
-    of it (the profile's last lines; empty without a target)."""
-    floor, target = row.get("floor"), row.get("target")
-    if not floor or target is None:
-        return []
-    budget = (target - 1.0) * row["bare_us"]
+    """The profile's last lines: bare ``mj_step`` in hover and from the flight, the laws'
+    elementary functions and their floor, and (where the drone count has a callback target)
+    what that target leaves beyond ``mj_step``."""
+    floor, target = row["floor"], row.get("target")
     excess = row["bare_flight_us"] - row["bare_compiled_us"]
     calls = ", ".join(f"{k} {v['per_step']:.0f}" for k, v in sorted(
         floor["functions"].items(), key=lambda kv: -kv[1]["us"]))  # fmt: skip
-    return [
-        f"  the target {target:g}x bare leaves {budget:.3f} us a step beyond mj_step",
-        f"  elementary functions: {floor['evaluations']:.0f} evaluations a step ({calls}), at "
-        f"least {floor['floor_us']:.3f} us as scalar calls",
+    lines = [
         f"  mj_step from compiled code: {row['bare_compiled_us']:.3f} us in hover, "
         f"{row['bare_flight_us']:.3f} us from the flight's last state ({excess:+.3f} us)",
+        f"  elementary functions: {floor['evaluations']:.0f} evaluations a step ({calls}), at "
+        f"least {floor['floor_us']:.3f} us as scalar calls",
     ]
+    if target is not None:
+        budget = (target - 1.0) * row["bare_us"]
+        lines.append(f"  the target {target:g}x bare leaves {budget:.3f} us a step beyond "
+                     f"mj_step; the flight's extra physics and the floor take "
+                     f"{excess + floor['floor_us']:.3f} us of it")  # fmt: skip
+    return lines
 
 
 def format_profile(row: dict) -> str:
