@@ -127,35 +127,25 @@ def elementary_counts(scenario, steps: int, start: int = 0) -> dict[str, float]:
 
 
 def _timer(name: str):
+    """A compiled loop of ``repeats`` passes of ``out[i] = name(x[i])`` (``name(x[i], y[i])``
+    for the binary functions; a sine plus a cosine of ``x[i]`` for ``sincos``)."""
     from numba import njit
 
+    fn = None if name == "sincos" else getattr(np, name)
     if name == "sincos":
-
-        @njit(cache=False)
-        def run_pair(x, y, out, repeats):
-            for _ in range(repeats):
-                for i in range(x.size):
-                    out[i] = np.sin(x[i]) + np.cos(x[i])
-
-        return run_pair
-    fn = getattr(np, name)
-    if name in _BINARY:
-
-        @njit(cache=False)
-        def run2(x, y, out, repeats):
-            for _ in range(repeats):
-                for i in range(x.size):
-                    out[i] = fn(x[i], y[i])
-
-        return run2
+        call = njit(lambda a, b: np.sin(a) + np.cos(a))
+    elif name in _BINARY:
+        call = njit(lambda a, b: fn(a, b))
+    else:
+        call = njit(lambda a, b: fn(a))
 
     @njit(cache=False)
-    def run1(x, y, out, repeats):
+    def run(x, y, out, repeats):
         for _ in range(repeats):
             for i in range(x.size):
-                out[i] = fn(x[i])
+                out[i] = call(x[i], y[i])
 
-    return run1
+    return run
 
 
 def elementary_ns(names, size: int = 4096, repeats: int = 200, rounds: int = 5) -> dict:
